@@ -1,0 +1,50 @@
+//! The `propsonar` command line: one module per subcommand, and the error type that maps to exit codes.
+//!
+//! Contract (DESIGN.md): exit 0 on success, 2 on bad usage or bad input with a one-line error naming
+//! the problem, 1 on a runtime failure.
+
+use std::process::ExitCode;
+
+/// What a subcommand can fail with; decides the exit code.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// Bad usage or bad input (file, config, link spec): exit code 2.
+    #[error("{0:#}")]
+    Input(anyhow::Error),
+    /// Anything else that went wrong while running: exit code 1.
+    #[error("{0:#}")]
+    Runtime(anyhow::Error),
+}
+
+impl CliError {
+    /// Bad input, with a message naming the problem.
+    pub fn input(msg: impl std::fmt::Display) -> Self {
+        CliError::Input(anyhow::anyhow!("{msg}"))
+    }
+
+    /// The process exit code for this error.
+    pub fn exit_code(&self) -> ExitCode {
+        match self {
+            CliError::Input(_) => ExitCode::from(2),
+            CliError::Runtime(_) => ExitCode::from(1),
+        }
+    }
+}
+
+/// Extension to tag any error as bad input (exit 2) with context.
+pub trait InputContext<T> {
+    /// Wraps the error as [`CliError::Input`], prefixed with `what`.
+    fn input_context(self, what: impl std::fmt::Display) -> Result<T, CliError>;
+}
+
+impl<T, E: Into<anyhow::Error>> InputContext<T> for Result<T, E> {
+    fn input_context(self, what: impl std::fmt::Display) -> Result<T, CliError> {
+        self.map_err(|e| CliError::Input(e.into().context(what.to_string())))
+    }
+}
+
+impl From<anyhow::Error> for CliError {
+    fn from(e: anyhow::Error) -> Self {
+        CliError::Runtime(e)
+    }
+}

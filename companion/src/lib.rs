@@ -1,0 +1,6 @@
+//! propsonar companion library: everything behind the `propsonar` binary.
+//!
+//! Sans-IO cores (router table, wall-hold controller, mission runner) live in their own modules and
+//! are driven by thin tokio edges; `cli` holds one module per subcommand.
+
+pub mod cli;

@@ -1,0 +1,47 @@
+//! The `propsonar` binary: parses the command line and dispatches to `propsonar::cli::*`.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use propsonar::cli::CliError;
+
+/// Acoustic wall-distance sensor from propeller noise: estimate, simulate, route MAVLink, hold a wall.
+#[derive(Debug, Parser)]
+#[command(name = "propsonar", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+// Each subcommand adds one variant here and one arm in `run` (keep the edits to those two places).
+#[derive(Debug, Subcommand)]
+enum Command {}
+
+fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {}
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // clap prints help/version to stdout with exit 0, usage errors with exit 2.
+            let _ = e.print();
+            return if e.use_stderr() { ExitCode::from(2) } else { ExitCode::SUCCESS };
+        }
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+    }
+}
