@@ -4,3 +4,6 @@
 //! are driven by thin tokio edges; `cli` holds one module per subcommand.
 
 pub mod cli;
+pub mod control;
+pub mod mission;
+pub mod sitl;

@@ -1,0 +1,92 @@
+//! Events the controller reports (engagement, holds, rejected estimates, safety clamps); each is
+//! logged through `tracing` when raised and kept for the caller to poll.
+
+/// Why the controller is holding instead of following the target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HoldReason {
+    /// No accepted estimate yet.
+    NoEstimate,
+    /// The last accepted estimate is older than the stale limit.
+    EstimateStale,
+    /// LOCAL_POSITION_NED is older than the stale limit.
+    PositionStale,
+    /// Before the autopilot hands control over (PX4 wants setpoints before OFFBOARD).
+    Priming,
+}
+
+/// Why an estimate was not used.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RejectReason {
+    LowQuality { quality: u8 },
+    Outlier { innovation_m: f64 },
+    NotFinite,
+}
+
+/// Why the controller stopped commanding.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DisengageReason {
+    /// The autopilot left GUIDED/OFFBOARD (pilot or failsafe).
+    ModeChanged,
+    /// The vehicle disarmed.
+    Disarmed,
+    /// The caller stopped the controller.
+    Stopped,
+}
+
+/// Something the controller did on its own.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ControlEvent {
+    Started,
+    Engaged,
+    Disengaged(DisengageReason),
+    HoldEntered(HoldReason),
+    HoldExited,
+    EstimateRejected(RejectReason),
+    /// The wall filter threw its state away after consistent disagreement.
+    WallReacquired {
+        wall_forward_m: f64,
+    },
+    /// A setpoint was moved back to keep the commanded distance at the minimum.
+    MinDistanceClamped {
+        requested_distance_m: f64,
+        limit_m: f64,
+    },
+    /// A setpoint step was shortened to the step limit.
+    StepLimited {
+        requested_m: f64,
+        limit_m: f64,
+    },
+    /// A commanded speed was cut to the speed limit.
+    SpeedLimited {
+        requested_m_s: f64,
+        limit_m_s: f64,
+    },
+    /// The mission's target was below the minimum distance.
+    TargetClamped {
+        requested_m: f64,
+        limit_m: f64,
+    },
+}
+
+/// An event with the time it happened.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimedEvent {
+    pub at_s: f64,
+    pub event: ControlEvent,
+}
+
+impl TimedEvent {
+    /// Logs the event: safety-relevant ones at warn, routine ones at info, per-estimate ones at debug.
+    pub fn log(&self) {
+        let t = self.at_s;
+        match self.event {
+            ControlEvent::Started | ControlEvent::Engaged | ControlEvent::HoldExited => {
+                tracing::info!(t_s = t, event = ?self.event, "wall-hold");
+            }
+            ControlEvent::EstimateRejected(_) => {
+                tracing::debug!(t_s = t, event = ?self.event, "wall-hold");
+            }
+            _ => tracing::warn!(t_s = t, event = ?self.event, "wall-hold"),
+        }
+    }
+}

@@ -1,0 +1,5 @@
+//! SITL: a mock autopilot (ArduPilot-like and PX4-like), the vehicle it flies, the simulated
+//! acoustic sensor and optical rangefinder, and the virtual-clock world that runs them in-process.
+
+pub mod rangefinder;
+pub mod vehicle;
