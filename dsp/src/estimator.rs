@@ -391,7 +391,7 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
                 + h2 * q1.conj() * s12.conj();
             let den = match weighting {
                 Weighting::Trace => s11 + s22,
-                Weighting::Phat => c.norm(),
+                Weighting::Phat => libm::sqrtf(c.norm_sqr()),
                 Weighting::Scot => {
                     let pw =
                         h1.norm_sqr() * s11 + h2.norm_sqr() * s22 + 2.0 * (h1 * h2.conj() * s12).re;
