@@ -24,7 +24,7 @@ pub const MAX_SPEED_M_S: f64 = 0.06;
 /// Paper mode proportional gain: x_c = Kp (x_t - x_p) at the estimate rate. The paper does not give
 /// Kp; with the SITL vehicle (position loop P = 1 /s, like ArduPilot's PSC_POSXY_P default) this
 /// value reproduces the paper's rangefinder rise time of about 3.8 s.
-pub const PAPER_KP: f64 = 0.6;
+pub const PAPER_KP: f64 = 0.55;
 
 /// Which control law computes the setpoints.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

@@ -4,6 +4,8 @@
 //! No I/O and no clock here: every input carries `now_s` (seconds on the caller's clock, virtual or
 //! real); the MAVLink edges (`autopilot_session`) translate to and from frames.
 
+pub mod autopilot_modes;
+pub mod autopilot_session;
 pub mod config;
 pub mod events;
 pub mod inputs;

@@ -1,6 +1,7 @@
 //! Scripted wall-hold missions: TOML segment lists, a sans-IO runner that feeds the controller its
 //! target and logs every control tick, the CSV log, and the paper's closed-loop metrics.
 
+pub mod companion;
 pub mod log;
 pub mod metrics;
 pub mod runner;

@@ -1,5 +1,9 @@
 //! SITL: a mock autopilot (ArduPilot-like and PX4-like), the vehicle it flies, the simulated
 //! acoustic sensor and optical rangefinder, and the virtual-clock world that runs them in-process.
 
+pub mod mock_autopilot;
 pub mod rangefinder;
+pub mod sensor;
 pub mod vehicle;
+pub mod wire;
+pub mod world;

@@ -1,6 +1,7 @@
 //! Simulated multirotor along the wall normal and beyond: an autopilot-style position loop (P on
 //! position, first-order velocity response, speed and acceleration limits), a constant push towards
-//! the wall (like the arm's moment in the paper), turbulence, and a drifting EKF position estimate.
+//! the wall (like the arm's moment in the paper), turbulence, and a drifting EKF position estimate
+//! (position targets are flown in the EKF's frame, as on a real autopilot).
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -107,7 +108,17 @@ impl Vehicle {
 
     /// Hold the current position (mode change, failsafe, timeout).
     pub fn hold_here(&mut self) {
-        self.guidance = Guidance::Position { target_ned_m: self.position_ned_m };
+        self.guidance = Guidance::Position { target_ned_m: self.estimated_position_ned_m() };
+    }
+
+    /// Where the autopilot's EKF thinks the vehicle is (true + drift): position targets are in this
+    /// frame, like on a real autopilot.
+    pub fn estimated_position_ned_m(&self) -> [f64; 3] {
+        let mut p = self.position_ned_m;
+        for (x, b) in p.iter_mut().zip(self.ekf_bias_m) {
+            *x += b;
+        }
+        p
     }
 
     /// Speed magnitude (m/s), for the motion-dependent noise.
@@ -132,9 +143,10 @@ impl Vehicle {
         let p = self.params;
         let mut v_cmd = match self.guidance {
             Guidance::Position { target_ned_m } => {
+                let here = self.estimated_position_ned_m();
                 let mut v = [0.0; 3];
                 for i in 0..3 {
-                    v[i] = p.position_gain_per_s * (target_ned_m[i] - self.position_ned_m[i]);
+                    v[i] = p.position_gain_per_s * (target_ned_m[i] - here[i]);
                 }
                 v
             }

@@ -1,0 +1,95 @@
+//! What the SITL world needs from a wall sensor model (optical rangefinder or acoustic): one
+//! reading per frame from the true distance track, plus how it is sent as DISTANCE_SENSOR.
+
+use propsonar_dialect::propsonar::{
+    MavDistanceSensor, MavMessage, MavSensorOrientation, DISTANCE_SENSOR_DATA,
+};
+use propsonar_dialect::{distance_sensor_from_estimate, DistanceSensorConfig};
+
+use super::rangefinder::{Rangefinder, MAX_RANGE_M, MOUNT_OFFSET_M, READING_PERIOD_S};
+
+/// One reading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorReading {
+    pub distance_m: f64,
+    /// 0..=100.
+    pub quality: u8,
+    pub variance_m2: Option<f64>,
+    pub detected: bool,
+}
+
+/// A wall sensor model driven by the simulated truth.
+pub trait WallSensor: std::fmt::Debug + Send {
+    /// Time between readings (s).
+    fn period_s(&self) -> f64;
+    /// The reading for the frame `[t0_s, t1_s]`, given the true array-to-wall distance at any time in
+    /// it and the vehicle's speed (for motion-dependent noise).
+    fn measure(
+        &mut self,
+        t0_s: f64,
+        t1_s: f64,
+        track: &dyn Fn(f64) -> f64,
+        speed_m_s: f64,
+    ) -> Option<SensorReading>;
+    /// The reading as DISTANCE_SENSOR.
+    fn message(&self, time_boot_ms: u32, reading: &SensorReading) -> MavMessage;
+    /// The latest delay series (acoustic only), for the report's heatmap.
+    fn delay_series(&self) -> Option<Vec<f32>> {
+        None
+    }
+}
+
+/// The rangefinder as a `WallSensor`: DISTANCE_SENSOR type LASER, id 1, forward.
+#[derive(Debug, Clone)]
+pub struct RangefinderSensor {
+    inner: Rangefinder,
+}
+
+impl RangefinderSensor {
+    pub fn new(seed: u64) -> Self {
+        RangefinderSensor { inner: Rangefinder::new(seed) }
+    }
+}
+
+impl WallSensor for RangefinderSensor {
+    fn period_s(&self) -> f64 {
+        READING_PERIOD_S
+    }
+
+    fn measure(
+        &mut self,
+        t0_s: f64,
+        t1_s: f64,
+        track: &dyn Fn(f64) -> f64,
+        _speed: f64,
+    ) -> Option<SensorReading> {
+        // a time-of-flight reading integrates over its timing budget: take the middle.
+        let d = track(0.5 * (t0_s + t1_s));
+        self.inner.read(t1_s, d).map(|distance_m| SensorReading {
+            distance_m,
+            quality: 100,
+            variance_m2: None,
+            detected: true,
+        })
+    }
+
+    fn message(&self, time_boot_ms: u32, r: &SensorReading) -> MavMessage {
+        let config = DistanceSensorConfig {
+            min_distance_m: 0.01,
+            max_distance_m: (MAX_RANGE_M - MOUNT_OFFSET_M) as f32,
+            orientation: MavSensorOrientation::MAV_SENSOR_ROTATION_NONE,
+            id: 1,
+            ..Default::default()
+        };
+        let mut ds: DISTANCE_SENSOR_DATA = distance_sensor_from_estimate(
+            &config,
+            time_boot_ms,
+            r.distance_m as f32,
+            r.quality,
+            r.variance_m2.map_or(f32::NAN, |v| v as f32),
+            r.detected,
+        );
+        ds.mavtype = MavDistanceSensor::MAV_DISTANCE_SENSOR_LASER;
+        MavMessage::DISTANCE_SENSOR(ds)
+    }
+}
