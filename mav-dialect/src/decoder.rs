@@ -101,7 +101,14 @@ pub struct Decoder<M = MavMessage> {
 
 impl<M: Message> Default for Decoder<M> {
     fn default() -> Self {
-        Self::new()
+        Self::for_dialect()
+    }
+}
+
+impl Decoder<MavMessage> {
+    /// An empty decoder for this crate's dialect.
+    pub const fn new() -> Self {
+        Self::for_dialect()
     }
 }
 
@@ -124,8 +131,8 @@ struct FrameInfo {
 }
 
 impl<M: Message> Decoder<M> {
-    /// An empty decoder.
-    pub const fn new() -> Self {
+    /// An empty decoder for dialect `M` (another generated `MavMessage`).
+    pub const fn for_dialect() -> Self {
         Self {
             buf: [0; MAX_FRAME_LEN],
             len: 0,
@@ -159,12 +166,20 @@ impl<M: Message> Decoder<M> {
     /// Feeds `input`; the iterator yields every event those bytes complete. Bytes are consumed
     /// only as the iterator is advanced: drive it to the end (a `for` loop does).
     pub fn feed<'a>(&'a mut self, input: &'a [u8]) -> Feed<'a, M> {
-        Feed { decoder: self, input, byte: None }
+        Feed { decoder: self, input, byte: None, flush: false }
     }
 
     /// Feeds one byte (e.g. from a UART interrupt); one byte can complete several events.
     pub fn push(&mut self, byte: u8) -> Feed<'_, M> {
-        Feed { decoder: self, input: &[], byte: Some(byte) }
+        Feed { decoder: self, input: &[], byte: Some(byte), flush: false }
+    }
+
+    /// End of input (or the line went idle): a pending candidate cannot complete, so it is given
+    /// up byte by byte and the rest of the buffer rescanned. A fake STX near the end of a stream
+    /// would otherwise hold the real frames behind it until enough bytes arrive. The iterator
+    /// yields the events found; once it is exhausted the buffer is empty.
+    pub fn flush(&mut self) -> Feed<'_, M> {
+        Feed { decoder: self, input: &[], byte: None, flush: true }
     }
 
     /// Next event from the buffered bytes, or None when more bytes are needed.
@@ -196,70 +211,68 @@ impl<M: Message> Decoder<M> {
 
     /// Finds the next complete, CRC-checked frame in the buffer, or the next rejected candidate.
     fn scan(&mut self) -> Scan {
-        loop {
-            // Drop everything before the first start-of-frame marker.
-            let stx_at = self.buf[..self.len]
-                .iter()
-                .position(|&b| b == STX_V2 || b == STX_V1)
-                .unwrap_or(self.len);
-            if stx_at > 0 {
-                self.stats.skipped_bytes = self.stats.skipped_bytes.wrapping_add(stx_at as u32);
-                self.consume(stx_at);
-            }
-            if self.len < 2 {
-                return Scan::NeedMore;
-            }
-            let v2 = self.buf[0] == STX_V2;
-            let header_len = if v2 { HEADER_LEN_V2 } else { HEADER_LEN_V1 };
-            if self.len < header_len {
-                return Scan::NeedMore;
-            }
-            let payload_len = usize::from(self.buf[1]);
-            let flags = if v2 { self.buf[2] } else { 0 };
-            if flags & !IFLAG_SIGNED != 0 {
-                self.stats.unsupported_flags = self.stats.unsupported_flags.wrapping_add(1);
-                self.consume(1);
-                return Scan::Rejected(DecodeError::UnsupportedFlags { flags });
-            }
-            let msg_id = if v2 {
-                u32::from_le_bytes([self.buf[7], self.buf[8], self.buf[9], 0])
-            } else {
-                u32::from(self.buf[5])
-            };
-            let crc_extra = M::extra_crc(msg_id);
-            // extra_crc() is 0 for unknown ids; a known message may also have 0, so confirm.
-            if crc_extra == 0 && M::default_message_from_id(msg_id).is_none() {
-                self.stats.unknown_message = self.stats.unknown_message.wrapping_add(1);
-                self.consume(1);
-                return Scan::Rejected(DecodeError::UnknownMessage { msg_id });
-            }
-            let signed = flags & IFLAG_SIGNED != 0;
-            let crc_at = header_len + payload_len;
-            let frame_len = crc_at + CRC_LEN + if signed { SIGNATURE_LEN } else { 0 };
-            if self.len < frame_len {
-                return Scan::NeedMore;
-            }
-            let wire_crc = u16::from_le_bytes([self.buf[crc_at], self.buf[crc_at + 1]]);
-            if frame_crc(&self.buf[1..crc_at], crc_extra) != wire_crc {
-                self.stats.bad_crc = self.stats.bad_crc.wrapping_add(1);
-                self.consume(1);
-                return Scan::Rejected(DecodeError::BadCrc { msg_id });
-            }
-            let (sequence, system_id, component_id) = if v2 {
-                (self.buf[4], self.buf[5], self.buf[6])
-            } else {
-                (self.buf[2], self.buf[3], self.buf[4])
-            };
-            return Scan::Frame(FrameInfo {
-                header: MavHeader { system_id: u32::from(system_id), component_id, sequence },
-                version: if v2 { MavlinkVersion::V2 } else { MavlinkVersion::V1 },
-                signed,
-                msg_id,
-                payload_start: header_len,
-                payload_len,
-                frame_len,
-            });
+        // Drop everything before the first start-of-frame marker.
+        let stx_at = self.buf[..self.len]
+            .iter()
+            .position(|&b| b == STX_V2 || b == STX_V1)
+            .unwrap_or(self.len);
+        if stx_at > 0 {
+            self.stats.skipped_bytes = self.stats.skipped_bytes.wrapping_add(stx_at as u32);
+            self.consume(stx_at);
         }
+        if self.len < 2 {
+            return Scan::NeedMore;
+        }
+        let v2 = self.buf[0] == STX_V2;
+        let header_len = if v2 { HEADER_LEN_V2 } else { HEADER_LEN_V1 };
+        if self.len < header_len {
+            return Scan::NeedMore;
+        }
+        let payload_len = usize::from(self.buf[1]);
+        let flags = if v2 { self.buf[2] } else { 0 };
+        if flags & !IFLAG_SIGNED != 0 {
+            self.stats.unsupported_flags = self.stats.unsupported_flags.wrapping_add(1);
+            self.consume(1);
+            return Scan::Rejected(DecodeError::UnsupportedFlags { flags });
+        }
+        let msg_id = if v2 {
+            u32::from_le_bytes([self.buf[7], self.buf[8], self.buf[9], 0])
+        } else {
+            u32::from(self.buf[5])
+        };
+        let crc_extra = M::extra_crc(msg_id);
+        // extra_crc() is 0 for unknown ids; a known message may also have 0, so confirm.
+        if crc_extra == 0 && M::default_message_from_id(msg_id).is_none() {
+            self.stats.unknown_message = self.stats.unknown_message.wrapping_add(1);
+            self.consume(1);
+            return Scan::Rejected(DecodeError::UnknownMessage { msg_id });
+        }
+        let signed = flags & IFLAG_SIGNED != 0;
+        let crc_at = header_len + payload_len;
+        let frame_len = crc_at + CRC_LEN + if signed { SIGNATURE_LEN } else { 0 };
+        if self.len < frame_len {
+            return Scan::NeedMore;
+        }
+        let wire_crc = u16::from_le_bytes([self.buf[crc_at], self.buf[crc_at + 1]]);
+        if frame_crc(&self.buf[1..crc_at], crc_extra) != wire_crc {
+            self.stats.bad_crc = self.stats.bad_crc.wrapping_add(1);
+            self.consume(1);
+            return Scan::Rejected(DecodeError::BadCrc { msg_id });
+        }
+        let (sequence, system_id, component_id) = if v2 {
+            (self.buf[4], self.buf[5], self.buf[6])
+        } else {
+            (self.buf[2], self.buf[3], self.buf[4])
+        };
+        Scan::Frame(FrameInfo {
+            header: MavHeader { system_id: u32::from(system_id), component_id, sequence },
+            version: if v2 { MavlinkVersion::V2 } else { MavlinkVersion::V1 },
+            signed,
+            msg_id,
+            payload_start: header_len,
+            payload_len,
+            frame_len,
+        })
     }
 
     /// Removes the first `n` buffered bytes.
@@ -287,6 +300,7 @@ pub struct Feed<'a, M: Message> {
     decoder: &'a mut Decoder<M>,
     input: &'a [u8],
     byte: Option<u8>,
+    flush: bool,
 }
 
 impl<M: Message> Iterator for Feed<'_, M> {
@@ -301,9 +315,15 @@ impl<M: Message> Iterator for Feed<'_, M> {
                 self.decoder.append(byte);
                 continue;
             }
-            let (&byte, rest) = self.input.split_first()?;
-            self.input = rest;
-            self.decoder.append(byte);
+            if let Some((&byte, rest)) = self.input.split_first() {
+                self.input = rest;
+                self.decoder.append(byte);
+            } else if self.flush && self.decoder.len > 0 {
+                self.decoder.stats.skipped_bytes = self.decoder.stats.skipped_bytes.wrapping_add(1);
+                self.decoder.consume(1);
+            } else {
+                return None;
+            }
         }
     }
 }

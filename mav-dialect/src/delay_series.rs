@@ -141,7 +141,9 @@ fn quantise(fraction: f32) -> u8 {
 
 /// Value of quantisation level `level` in a message.
 pub fn dequantise(msg: &PROPSONAR_DELAY_SERIES_DATA, level: u8) -> f32 {
-    msg.value_min + f32::from(level) * (msg.value_max - msg.value_min) / LEVEL_MAX
+    // lerp written so levels 0 and 255 give value_min and value_max exactly
+    let t = f32::from(level) / LEVEL_MAX;
+    msg.value_min * (1.0 - t) + msg.value_max * t
 }
 
 /// Why a slice was not taken.

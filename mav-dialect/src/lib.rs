@@ -10,11 +10,13 @@ pub mod decoder;
 pub mod delay_series;
 pub mod distance_sensor;
 pub mod frame;
+pub mod heartbeat;
 pub mod params;
 
 pub use decoder::{DecodeError, DecodedFrame, Decoder, DecoderStats};
 pub use distance_sensor::{distance_sensor_from_estimate, DistanceSensorConfig};
 pub use frame::{encode, encode_into, EncodeError, FrameBuf, FrameWriter, MAX_FRAME_LEN};
+pub use heartbeat::sensor_heartbeat;
 pub use mavlink_core;
 pub use mavlink_core::{MavHeader, MavlinkVersion, Message, MessageData};
 pub use propsonar::MavMessage;

@@ -166,6 +166,8 @@ pub const LOOK_PROP_DEG: ParamDef =
     real("PSN_LOOK_PROP", 180.0, -180.0, 180.0, "deg", "Propeller look direction");
 /// DISTANCE_SENSOR rate. Autopilots time a reading out after 500 ms: 10 Hz or more.
 pub const RATE_HZ: ParamDef = real("PSN_RATE_HZ", 20.0, 10.0, 50.0, "Hz", "DISTANCE_SENSOR rate");
+// Autopilots drop a rangefinder reading 500 ms after the last message: never allow slower.
+const _: () = assert!(RATE_HZ.min >= 10.0);
 /// PROPSONAR_STATUS rate (0 = off).
 pub const STATUS_RATE_HZ: ParamDef =
     real("PSN_STAT_RATE", 1.0, 0.0, 10.0, "Hz", "PROPSONAR_STATUS rate");

@@ -2,13 +2,13 @@
 //! MAVLink 2, and in MAVLink 1 where the id fits; frames fed one byte at a time and in chunks.
 
 use propsonar_dialect::propsonar::{
-    MavAutopilot, MavDistanceSensor, MavModeFlag, MavSensorOrientation, MavState, MavType,
-    PropsonarExtraction, PropsonarMethod, PropsonarStatusFlags, DISTANCE_SENSOR_DATA,
-    HEARTBEAT_DATA, PROPSONAR_DELAY_SERIES_DATA, PROPSONAR_STATUS_DATA,
+    MavDistanceSensor, MavSensorOrientation, MavState, PropsonarExtraction, PropsonarMethod,
+    PropsonarStatusFlags, DISTANCE_SENSOR_DATA, HEARTBEAT_DATA, PROPSONAR_DELAY_SERIES_DATA,
+    PROPSONAR_STATUS_DATA,
 };
 use propsonar_dialect::{
-    encode, Decoder, EncodeError, FrameWriter, MavHeader, MavMessage, MavlinkVersion, Message,
-    MAX_FRAME_LEN,
+    encode, sensor_heartbeat, Decoder, EncodeError, FrameWriter, MavHeader, MavMessage,
+    MavlinkVersion, Message, MAX_FRAME_LEN,
 };
 
 fn status() -> PROPSONAR_STATUS_DATA {
@@ -70,14 +70,7 @@ fn distance_sensor() -> DISTANCE_SENSOR_DATA {
 }
 
 fn heartbeat() -> HEARTBEAT_DATA {
-    HEARTBEAT_DATA {
-        custom_mode: 0,
-        mavtype: MavType::MAV_TYPE_GENERIC,
-        autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
-        base_mode: MavModeFlag::empty(),
-        system_status: MavState::MAV_STATE_ACTIVE,
-        mavlink_version: 3,
-    }
+    sensor_heartbeat(MavState::MAV_STATE_ACTIVE)
 }
 
 fn messages() -> Vec<MavMessage> {

@@ -1,0 +1,243 @@
+//! Peer-test helper: `frames encode OUT.bin` writes a fixed set of frames built with this crate to
+//! OUT.bin and prints each message as a JSON line; `frames decode < IN.bin` decodes a byte stream
+//! with this crate's decoder and prints one JSON line per message or error, then the counters.
+//! tests/peers/test_dialect.py checks both directions against pymavlink (mavgen from the same XML).
+
+use std::fmt::Write as _;
+use std::io::{Read, Write};
+use std::process::ExitCode;
+
+use propsonar_dialect::delay_series::{DelaySeriesLayout, DelaySeriesSlices};
+use propsonar_dialect::propsonar::{
+    MavState, PropsonarExtraction, PropsonarMethod, PropsonarStatusFlags, PROPSONAR_STATUS_DATA,
+};
+use propsonar_dialect::{
+    distance_sensor_from_estimate, encode, sensor_heartbeat, Decoder, DistanceSensorConfig,
+    MavHeader, MavMessage, MavlinkVersion, Message, MAX_FRAME_LEN,
+};
+
+/// Sender ids of the encoded frames (vehicle sysid 1, MAV_COMP_ID_PERIPHERAL).
+const SYSTEM_ID: u32 = 1;
+const COMPONENT_ID: u8 = 158;
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let result = match args.iter().map(String::as_str).collect::<Vec<_>>().as_slice() {
+        ["encode", path] => encode_frames(path),
+        ["decode"] => decode_stdin(),
+        _ => {
+            eprintln!("usage: frames encode OUT.bin | frames decode < IN.bin");
+            return ExitCode::from(2);
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("frames: {error}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The messages `encode` writes, with the protocol version of each frame.
+fn sample_messages() -> Vec<(MavlinkVersion, MavMessage)> {
+    let heartbeat = sensor_heartbeat(MavState::MAV_STATE_ACTIVE);
+    let right = DistanceSensorConfig {
+        orientation: DistanceSensorConfig::ORIENTATION_RIGHT,
+        id: 2,
+        ..DistanceSensorConfig::default()
+    };
+    let status = PROPSONAR_STATUS_DATA {
+        uptime_ms: 3_600_123,
+        sample_rate_hz: 48_000,
+        estimate_rate_hz: 23.4,
+        frame_len: 2048,
+        method: PropsonarMethod::PROPSONAR_METHOD_BEAM,
+        extraction: PropsonarExtraction::PROPSONAR_EXTRACTION_TRACKED,
+        flags: PropsonarStatusFlags::PROPSONAR_STATUS_FLAGS_DETECTED
+            | PropsonarStatusFlags::PROPSONAR_STATUS_FLAGS_DELAY_SERIES,
+        delay_s: 0.003_51,
+        distance_m: 0.6234,
+        quality: 87,
+        peak_sidelobe_db: 9.25,
+        mic_level_dbfs: [-23.5, -24.75],
+        clip_count: [3, 70_000],
+        cpu_load: 415,
+        dma_overruns: 2,
+    };
+    // A synthetic delay series with an echo peak near lag 170, sent as 300 elements in 3 slices.
+    let series: Vec<f32> = (0..700)
+        .map(|i| (i as f32 * 0.05).sin() * 0.1 + if i == 170 { 1.0 } else { 0.0 })
+        .collect();
+    let layout = DelaySeriesLayout::covering(14, 614, 300);
+    let mut messages = vec![
+        (MavlinkVersion::V2, MavMessage::HEARTBEAT(heartbeat.clone())),
+        (MavlinkVersion::V1, MavMessage::HEARTBEAT(heartbeat)),
+        (
+            MavlinkVersion::V2,
+            MavMessage::DISTANCE_SENSOR(distance_sensor_from_estimate(
+                &DistanceSensorConfig::default(),
+                1234,
+                0.6234,
+                87,
+                4.0e-4,
+                true,
+            )),
+        ),
+        (
+            MavlinkVersion::V2,
+            MavMessage::DISTANCE_SENSOR(distance_sensor_from_estimate(
+                &right, 1284, 1.0, 0, 0.0, false,
+            )),
+        ),
+        (MavlinkVersion::V2, MavMessage::PROPSONAR_STATUS(status)),
+    ];
+    messages.extend(
+        DelaySeriesSlices::new(layout, &series, 41, 1300, 48_000)
+            .map(|slice| (MavlinkVersion::V2, MavMessage::PROPSONAR_DELAY_SERIES(slice))),
+    );
+    messages
+}
+
+fn encode_frames(path: &str) -> Result<(), String> {
+    let mut bytes = Vec::new();
+    let mut stdout = std::io::stdout().lock();
+    for (sequence, (version, message)) in sample_messages().into_iter().enumerate() {
+        let header = MavHeader {
+            system_id: SYSTEM_ID,
+            component_id: COMPONENT_ID,
+            sequence: sequence as u8,
+        };
+        let mut buf = [0u8; MAX_FRAME_LEN];
+        let len = encode(version, header, &message, &mut buf).map_err(|e| e.to_string())?;
+        bytes.extend_from_slice(&buf[..len]);
+        writeln!(stdout, "{}", frame_json(&header, version, false, &message))
+            .map_err(|e| e.to_string())?;
+    }
+    std::fs::write(path, &bytes).map_err(|e| format!("cannot write {path}: {e}"))
+}
+
+fn decode_stdin() -> Result<(), String> {
+    let mut input = Vec::new();
+    std::io::stdin().read_to_end(&mut input).map_err(|e| format!("cannot read stdin: {e}"))?;
+    let mut stdout = std::io::stdout().lock();
+    let mut decoder = Decoder::<MavMessage>::new();
+    let mut events: Vec<_> = decoder.feed(&input).collect();
+    events.extend(decoder.flush());
+    for event in events {
+        let line = match event {
+            Ok(frame) => frame_json(&frame.header, frame.version, frame.signed, &frame.message),
+            Err(error) => format!("{{\"error\":\"{error}\"}}"),
+        };
+        writeln!(stdout, "{line}").map_err(|e| e.to_string())?;
+    }
+    let s = decoder.stats();
+    writeln!(
+        stdout,
+        "{{\"stats\":{{\"frames\":{},\"bad_crc\":{},\"unknown_message\":{},\"skipped_bytes\":{}}}}}",
+        s.frames, s.bad_crc, s.unknown_message, s.skipped_bytes
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// One JSON object: header, version, message name and id, and the fields of the messages the
+/// sensor sends (enums as their integer values, as pymavlink reports them).
+fn frame_json(
+    header: &MavHeader,
+    version: MavlinkVersion,
+    signed: bool,
+    message: &MavMessage,
+) -> String {
+    let mut j = String::new();
+    let v = if version == MavlinkVersion::V2 { 2 } else { 1 };
+    let id = message.message_id();
+    let _ = write!(
+        j,
+        "{{\"version\":{v},\"signed\":{signed},\"sysid\":{},\"compid\":{},\"seq\":{},\"msg_id\":{id},\"crc_extra\":{},\"name\":\"{}\",\"fields\":{{",
+        header.system_id,
+        header.component_id,
+        header.sequence,
+        MavMessage::extra_crc(id),
+        message.message_name()
+    );
+    let fields: Vec<(&str, String)> = match message {
+        MavMessage::HEARTBEAT(m) => vec![
+            ("type", (m.mavtype as u32).to_string()),
+            ("autopilot", (m.autopilot as u32).to_string()),
+            ("base_mode", m.base_mode.bits().to_string()),
+            ("custom_mode", m.custom_mode.to_string()),
+            ("system_status", (m.system_status as u32).to_string()),
+            ("mavlink_version", m.mavlink_version.to_string()),
+        ],
+        MavMessage::DISTANCE_SENSOR(m) => vec![
+            ("time_boot_ms", m.time_boot_ms.to_string()),
+            ("min_distance", m.min_distance.to_string()),
+            ("max_distance", m.max_distance.to_string()),
+            ("current_distance", m.current_distance.to_string()),
+            ("type", (m.mavtype as u32).to_string()),
+            ("id", m.id.to_string()),
+            ("orientation", (m.orientation as u32).to_string()),
+            ("covariance", m.covariance.to_string()),
+            ("horizontal_fov", num(m.horizontal_fov)),
+            ("vertical_fov", num(m.vertical_fov)),
+            ("quaternion", nums(&m.quaternion)),
+            ("signal_quality", m.signal_quality.to_string()),
+        ],
+        MavMessage::PROPSONAR_STATUS(m) => vec![
+            ("uptime_ms", m.uptime_ms.to_string()),
+            ("sample_rate_hz", m.sample_rate_hz.to_string()),
+            ("estimate_rate_hz", num(m.estimate_rate_hz)),
+            ("frame_len", m.frame_len.to_string()),
+            ("method", (m.method as u32).to_string()),
+            ("extraction", (m.extraction as u32).to_string()),
+            ("flags", m.flags.bits().to_string()),
+            ("delay_s", num(m.delay_s)),
+            ("distance_m", num(m.distance_m)),
+            ("quality", m.quality.to_string()),
+            ("peak_sidelobe_db", num(m.peak_sidelobe_db)),
+            ("mic_level_dbfs", nums(&m.mic_level_dbfs)),
+            ("clip_count", list(&m.clip_count)),
+            ("cpu_load", m.cpu_load.to_string()),
+            ("dma_overruns", m.dma_overruns.to_string()),
+        ],
+        MavMessage::PROPSONAR_DELAY_SERIES(m) => vec![
+            ("time_boot_ms", m.time_boot_ms.to_string()),
+            ("sample_rate_hz", m.sample_rate_hz.to_string()),
+            ("value_min", num(m.value_min)),
+            ("value_max", num(m.value_max)),
+            ("sequence", m.sequence.to_string()),
+            ("first_lag", m.first_lag.to_string()),
+            ("lag_step", m.lag_step.to_string()),
+            ("total_len", m.total_len.to_string()),
+            ("offset", m.offset.to_string()),
+            ("count", m.count.to_string()),
+            ("data", list(&m.data)),
+        ],
+        _ => Vec::new(),
+    };
+    let body: Vec<String> = fields.iter().map(|(k, v)| format!("\"{k}\":{v}")).collect();
+    j.push_str(&body.join(","));
+    j.push_str("}}");
+    j
+}
+
+/// A JSON array of numbers.
+fn list<T: ToString>(values: &[T]) -> String {
+    let items: Vec<String> = values.iter().map(ToString::to_string).collect();
+    format!("[{}]", items.join(","))
+}
+
+/// A JSON number for an f32 (shortest form that reads back as the same f32); null if not finite.
+fn num(value: f32) -> String {
+    if value.is_finite() {
+        value.to_string()
+    } else {
+        "null".to_owned()
+    }
+}
+
+/// A JSON array of f32 values.
+fn nums(values: &[f32]) -> String {
+    let items: Vec<String> = values.iter().map(|&v| num(v)).collect();
+    format!("[{}]", items.join(","))
+}

@@ -1,0 +1,12 @@
+//! propsonar-dialect integration tests: one binary, one module per concern.
+
+mod commands;
+mod decoder;
+mod delay_series;
+mod distance_sensor;
+mod golden_frame;
+mod message_ids;
+mod params;
+mod roundtrip;
+mod upstream;
+mod xml_drift;
