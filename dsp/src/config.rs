@@ -152,18 +152,24 @@ impl fmt::Display for ParseEnumError {
 impl core::error::Error for ParseEnumError {}
 
 macro_rules! text_enum {
-    ($ty:ident { $($text:literal => $variant:ident),+ $(,)? }) => {
+    ($ty:ident { $first:literal => $first_variant:ident $(, $text:literal => $variant:ident)* $(,)? }) => {
         impl FromStr for $ty {
             type Err = ParseEnumError;
             fn from_str(s: &str) -> Result<Self, Self::Err> {
-                $(if s.eq_ignore_ascii_case($text) { return Ok(Self::$variant); })+
-                Err(ParseEnumError { expected: concat!($($text, "|"),+) })
+                if s.eq_ignore_ascii_case($first) {
+                    return Ok(Self::$first_variant);
+                }
+                $(if s.eq_ignore_ascii_case($text) { return Ok(Self::$variant); })*
+                Err(ParseEnumError { expected: concat!($first $(, "|", $text)*) })
             }
         }
         impl $ty {
             /// The text form accepted by `FromStr`.
             pub const fn as_str(self) -> &'static str {
-                match self { $(Self::$variant => $text),+ }
+                match self {
+                    Self::$first_variant => $first,
+                    $(Self::$variant => $text),*
+                }
             }
         }
         impl fmt::Display for $ty {

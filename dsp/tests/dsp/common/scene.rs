@@ -14,8 +14,9 @@ use rustfft::{num_complex::Complex64, FftPlanner};
 pub enum Source {
     /// White noise up to `top_hz`.
     Broadband { top_hz: f64 },
-    /// Harmonics of `fundamental_hz` (1/k amplitudes, random phases, slight jitter per prop) on a
-    /// broadband floor `floor_db` below the strongest line: tonal propeller noise.
+    /// Harmonics of `fundamental_hz` (1/k amplitudes, random phases, each prop detuned by 1.3 %)
+    /// on a white floor whose total power is `floor_db` below the tones' (the MIT recordings:
+    /// 80-99 % of the energy in the tones, i.e. -7 .. -20 dB).
     Tonal { fundamental_hz: f64, floor_db: f64 },
 }
 
@@ -56,10 +57,9 @@ fn to64(p: [f32; 3]) -> [f64; 3] {
     [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])]
 }
 
-/// Renders `spec.len` samples (a power of two) per mic: [front, rear].
+/// Renders `spec.len` samples per mic: [front, rear].
 pub fn render(spec: &SceneSpec) -> [Vec<f32>; 2] {
     let l = spec.len;
-    assert!(l.is_power_of_two());
     let fs = spec.sample_rate_hz;
     let c = f64::from(spec.geometry.sound_speed_m_s);
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
@@ -79,19 +79,24 @@ pub fn render(spec: &SceneSpec) -> [Vec<f32>; 2] {
                 }
             }
             Source::Tonal { fundamental_hz, floor_db } => {
-                let floor = 10f64.powf(floor_db / 20.0) * (l as f64).sqrt() * 0.05;
-                for v in s.iter_mut().skip(1) {
-                    let re: f64 = StandardNormal.sample(&mut rng);
-                    let im: f64 = StandardNormal.sample(&mut rng);
-                    *v = Complex64::new(re, im) * floor;
-                }
+                // harmonics first, then a white floor whose total power is floor_db below theirs
                 let f0 = fundamental_hz * (1.0 + 0.013 * p_index as f64);
+                let mut tone_power = 0.0;
                 let mut h = 1;
                 while f0 * h as f64 <= 0.45 * fs {
                     let k = (f0 * h as f64 * l as f64 / fs).round() as usize;
                     let phase: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
-                    s[k] += Complex64::from_polar(l as f64 * 0.05 / h as f64, phase);
+                    let amplitude = 1.0 / h as f64;
+                    s[k] += Complex64::from_polar(amplitude, phase);
+                    tone_power += amplitude * amplitude;
                     h += 1;
+                }
+                let bins = (l / 2 - 1) as f64;
+                let floor = (tone_power * 10f64.powf(floor_db / 10.0) / (2.0 * bins)).sqrt();
+                for v in s.iter_mut().skip(1).take(l / 2 - 1) {
+                    let re: f64 = StandardNormal.sample(&mut rng);
+                    let im: f64 = StandardNormal.sample(&mut rng);
+                    *v += Complex64::new(re, im) * floor;
                 }
             }
         }

@@ -2,10 +2,8 @@
 //! fractional delays, off-axis propellers) for wall distances 0.05 .. 2.0 m: `tracked` within 5 mm
 //! for beam and channel; `paper` returns exactly what the paper's rule gives on the delay series.
 
-mod common;
-
-use common::scene::{render, SceneSpec, Source};
-use common::SEED;
+use crate::common::scene::{render, SceneSpec, Source};
+use crate::common::SEED;
 use propsonar_dsp::{Estimate, Estimator, EstimatorConfig, Geometry, Method, MicroFft};
 
 const DISTANCES_M: [f64; 9] = [0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0];

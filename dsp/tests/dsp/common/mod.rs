@@ -1,7 +1,8 @@
 //! Shared test helpers: a seeded analytic two-mic scene (exact image source, fractional delays)
-//! and small numeric utilities. Each integration test includes what it needs with `mod common;`.
-#![allow(dead_code)]
+//! (scene.rs), naive DFTs (naive.rs) and the f64 reference pipelines (reference.rs).
 
+pub mod naive;
+pub mod reference;
 pub mod scene;
 
 /// Seed of every random signal in these tests (printed by the failing assertions).
