@@ -4,6 +4,12 @@
 //! are driven by thin tokio edges; `cli` holds one module per subcommand.
 
 pub mod cli;
+pub mod config;
+pub mod heartbeat;
+pub mod link;
+pub mod mavframe;
+pub mod router;
+pub mod tlog;
 pub mod control;
 pub mod mission;
 pub mod sitl;

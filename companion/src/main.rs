@@ -15,10 +15,15 @@ struct Cli {
 
 // Each subcommand adds one variant here and one arm in `run` (keep the edits to those two places).
 #[derive(Debug, Subcommand)]
-enum Command {}
+enum Command {
+    /// Route MAVLink between serial, UDP and TCP links (router + companion heartbeat).
+    Run(propsonar::cli::run::Args),
+}
 
 fn run(cli: Cli) -> Result<(), CliError> {
-    match cli.command {}
+    match cli.command {
+        Command::Run(args) => propsonar::cli::run::run(args),
+    }
 }
 
 fn main() -> ExitCode {

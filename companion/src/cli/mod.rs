@@ -3,6 +3,8 @@
 //! Contract (DESIGN.md): exit 0 on success, 2 on bad usage or bad input with a one-line error naming
 //! the problem, 1 on a runtime failure.
 
+pub mod run;
+
 use std::process::ExitCode;
 
 /// What a subcommand can fail with; decides the exit code.

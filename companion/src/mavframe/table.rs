@@ -1,0 +1,98 @@
+//! What the router must know per message id without decoding payloads: the crc_extra byte that seeds
+//! the checksum and the payload offsets of target_system / target_component (as mavlink-router's
+//! generated `mavlink_msg_entry_t` table has them).
+
+use std::collections::HashMap;
+use std::sync::OnceLock;
+
+use propsonar_dialect::mavlink_core::{MavlinkVersion, Message};
+
+/// Value written into a target field while probing for its offset (any nonzero byte would do).
+const PROBE_BYTE: u8 = 0xA5;
+/// A payload buffer as large as `Message::ser` may need (it panics on anything smaller than 280).
+const SER_BUF_LEN: usize = 280;
+
+/// Per-message facts from the dialect.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MessageInfo {
+    /// The CRC_EXTRA byte (mavlink.io, "CRC_EXTRA Calculation").
+    pub crc_extra: u8,
+    /// Byte offset of `target_system` in the wire payload, if the message has one.
+    pub target_system_offset: Option<u8>,
+    /// Byte offset of `target_component` in the wire payload, if the message has one.
+    pub target_component_offset: Option<u8>,
+}
+
+/// Message id -> [`MessageInfo`] for every message of a dialect.
+#[derive(Debug, Clone, Default)]
+pub struct MessageTable {
+    entries: HashMap<u32, MessageInfo>,
+}
+
+impl MessageTable {
+    /// A table from explicit entries (tests, or dialects known only at run time).
+    pub fn from_entries(entries: impl IntoIterator<Item = (u32, MessageInfo)>) -> Self {
+        MessageTable { entries: entries.into_iter().collect() }
+    }
+
+    /// The table of propsonar's dialect (common.xml + propsonar.xml), built once.
+    pub fn propsonar() -> &'static MessageTable {
+        static TABLE: OnceLock<MessageTable> = OnceLock::new();
+        TABLE.get_or_init(|| {
+            MessageTable::from_dialect::<propsonar_dialect::MavMessage>(
+                propsonar_dialect::MavMessage::all_ids(),
+            )
+        })
+    }
+
+    /// Builds the table of a generated dialect: crc_extra from the generated code, and the target
+    /// offsets found by serialising each message's default with a marked target field and seeing
+    /// which payload byte changes (the generated field order is the wire order).
+    pub fn from_dialect<M: Message>(ids: &[u32]) -> Self {
+        let entries = ids.iter().filter_map(|&id| {
+            let info = MessageInfo {
+                crc_extra: M::extra_crc(id),
+                target_system_offset: probe_offset::<M>(id, |m| m.target_system_id_mut())?,
+                target_component_offset: probe_offset::<M>(id, |m| m.target_component_id_mut())?,
+            };
+            Some((id, info))
+        });
+        MessageTable::from_entries(entries)
+    }
+
+    /// The facts for `msg_id`, or `None` when the dialect does not define it.
+    #[inline]
+    pub fn get(&self, msg_id: u32) -> Option<MessageInfo> {
+        self.entries.get(&msg_id).copied()
+    }
+
+    /// Number of message ids known.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// Whether no message id is known.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+}
+
+/// Offset in the wire payload of message `id` of the field `field` selects: `Some(None)` if the
+/// message has no such field, `None` if `id` is not in the dialect.
+fn probe_offset<M: Message>(
+    id: u32,
+    field: impl Fn(&mut M) -> Option<&mut u8>,
+) -> Option<Option<u8>> {
+    let plain = M::default_message_from_id(id)?;
+    let mut marked = M::default_message_from_id(id)?;
+    let Some(slot) = field(&mut marked) else {
+        return Some(None);
+    };
+    *slot = PROBE_BYTE;
+    let (mut plain_buf, mut marked_buf) = ([0u8; SER_BUF_LEN], [0u8; SER_BUF_LEN]);
+    let plain_len = plain.ser(MavlinkVersion::V2, &mut plain_buf);
+    let marked_len = marked.ser(MavlinkVersion::V2, &mut marked_buf);
+    // MAVLink 2 trims trailing zeros, so compare over the longer of the two lengths.
+    let offset = (0..plain_len.max(marked_len)).find(|&i| plain_buf[i] != marked_buf[i]);
+    Some(offset.and_then(|o| u8::try_from(o).ok()))
+}

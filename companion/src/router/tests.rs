@@ -1,0 +1,328 @@
+//! Routing-rule tests on the sans-IO core: literal frames, virtual time, no sockets.
+
+use std::time::Duration;
+
+use super::*;
+use crate::mavframe::{frame_crc, MessageTable};
+
+const HEARTBEAT: u32 = 0;
+const COMMAND_LONG: u32 = 76;
+const DISTANCE_SENSOR: u32 = 132;
+/// HEARTBEAT payload: custom_mode 0, type 2 (quadrotor), autopilot 3, base_mode 0, status 4, version 3.
+const HEARTBEAT_PAYLOAD: [u8; 9] = [0, 0, 0, 0, 2, 3, 0, 4, 3];
+
+fn table() -> &'static MessageTable {
+    MessageTable::propsonar()
+}
+
+/// A MAVLink 2 frame from `sysid/compid` with checksum over the dialect's crc_extra.
+fn frame_v2(seq: u8, sysid: u8, compid: u8, msg_id: u32, payload: &[u8]) -> Vec<u8> {
+    let id = msg_id.to_le_bytes();
+    let mut frame = vec![0xFD, payload.len() as u8, 0, 0, seq, sysid, compid, id[0], id[1], id[2]];
+    frame.extend_from_slice(payload);
+    let crc_extra = table().get(msg_id).map_or(0, |info| info.crc_extra);
+    let crc = frame_crc(&frame[1..], crc_extra);
+    frame.extend_from_slice(&crc.to_le_bytes());
+    frame
+}
+
+fn heartbeat(seq: u8, sysid: u8, compid: u8) -> Vec<u8> {
+    frame_v2(seq, sysid, compid, HEARTBEAT, &HEARTBEAT_PAYLOAD)
+}
+
+/// COMMAND_LONG from `sysid/compid` to `target`, the command number in the payload.
+fn command(seq: u8, (sysid, compid): (u8, u8), target: (u8, u8), cmd: u16) -> Vec<u8> {
+    let mut payload = vec![0u8; 33];
+    payload[28..30].copy_from_slice(&cmd.to_le_bytes());
+    payload[30] = target.0;
+    payload[31] = target.1;
+    frame_v2(seq, sysid, compid, COMMAND_LONG, &payload)
+}
+
+fn distance(seq: u8, sysid: u8, compid: u8, distance_cm: u16) -> Vec<u8> {
+    let mut payload = vec![0u8; 14];
+    payload[8..10].copy_from_slice(&distance_cm.to_le_bytes());
+    frame_v2(seq, sysid, compid, DISTANCE_SENSOR, &payload)
+}
+
+fn link(name: &str) -> LinkOptions {
+    LinkOptions { name: name.into(), ..LinkOptions::default() }
+}
+
+fn ms(t: u64) -> Duration {
+    Duration::from_millis(t)
+}
+
+/// Autopilot (1/1), ground station (255/190), sensor (1/158), each on its own link, each heard once.
+struct Net {
+    core: RouterCore,
+    autopilot: LinkId,
+    gcs: LinkId,
+    sensor: LinkId,
+}
+
+fn net(options: RouterOptions) -> Net {
+    let mut core = RouterCore::new(options, table());
+    let autopilot = core.add_link(link("autopilot"));
+    let gcs = core.add_link(link("gcs"));
+    let sensor = core.add_link(link("sensor"));
+    core.handle_frame(ms(0), autopilot, &heartbeat(0, 1, 1));
+    core.handle_frame(ms(1), gcs, &heartbeat(0, 255, 190));
+    core.handle_frame(ms(2), sensor, &heartbeat(0, 1, 158));
+    Net { core, autopilot, gcs, sensor }
+}
+
+fn forwarded(destinations: Vec<LinkId>) -> Decision {
+    Decision { verdict: Verdict::Forwarded, destinations }
+}
+
+#[test]
+fn broadcast_goes_everywhere_but_back() {
+    let Net { mut core, autopilot, gcs, sensor } = net(RouterOptions::default());
+    assert_eq!(
+        core.handle_frame(ms(10), autopilot, &heartbeat(1, 1, 1)),
+        forwarded(vec![gcs, sensor])
+    );
+    assert_eq!(
+        core.handle_frame(ms(11), sensor, &distance(1, 1, 158, 123)),
+        forwarded(vec![autopilot, gcs])
+    );
+    assert_eq!(core.links_of(255, 190), vec![gcs]);
+}
+
+#[test]
+fn targeted_frames_go_only_where_the_target_was_heard() {
+    let Net { mut core, autopilot, gcs, sensor } = net(RouterOptions::default());
+    let gcs_id = (255, 190);
+    assert_eq!(
+        core.handle_frame(ms(10), gcs, &command(1, gcs_id, (1, 1), 400)),
+        forwarded(vec![autopilot])
+    );
+    assert_eq!(
+        core.handle_frame(ms(11), gcs, &command(2, gcs_id, (1, 158), 1)),
+        forwarded(vec![sensor])
+    );
+    // target_component 0: every component of system 1.
+    assert_eq!(
+        core.handle_frame(ms(12), gcs, &command(3, gcs_id, (1, 0), 1)),
+        forwarded(vec![autopilot, sensor])
+    );
+    // target_system 0: broadcast.
+    assert_eq!(
+        core.handle_frame(ms(13), gcs, &command(4, gcs_id, (0, 0), 1)),
+        forwarded(vec![autopilot, sensor])
+    );
+    // A system or component never heard: dropped, counted.
+    let unknown = core.handle_frame(ms(14), gcs, &command(5, gcs_id, (42, 1), 1));
+    assert_eq!(unknown.verdict, Verdict::NoRoute);
+    let unknown_comp = core.handle_frame(ms(15), gcs, &command(6, gcs_id, (1, 99), 1));
+    assert_eq!(unknown_comp.verdict, Verdict::NoRoute);
+    assert_eq!(core.counters(gcs).map(|c| c.rx_dropped), Some(2));
+}
+
+#[test]
+fn target_on_the_incoming_link_is_not_sent_back() {
+    let Net { mut core, autopilot, .. } = net(RouterOptions::default());
+    // The autopilot talks to a component behind its own link (a gimbal 1/154 on the same serial bus).
+    core.handle_frame(ms(5), autopilot, &heartbeat(1, 1, 154));
+    assert_eq!(
+        core.handle_frame(ms(10), autopilot, &command(2, (1, 1), (1, 154), 1)),
+        forwarded(vec![])
+    );
+}
+
+#[test]
+fn two_links_seeing_one_system_make_no_loop_and_no_duplicate() {
+    let Net { mut core, autopilot, gcs, sensor } = net(RouterOptions::default());
+    // A second path to the autopilot (a telemetry radio next to the serial cable).
+    let radio = core.add_link(link("radio"));
+    core.handle_frame(ms(20), radio, &heartbeat(1, 1, 1));
+    // The autopilot's frames arriving on one path never go out of the other (that would loop).
+    assert_eq!(
+        core.handle_frame(ms(30), autopilot, &heartbeat(2, 1, 1)),
+        forwarded(vec![gcs, sensor])
+    );
+    assert_eq!(core.handle_frame(ms(31), radio, &heartbeat(2, 1, 1)), forwarded(vec![gcs, sensor]));
+    // A command to the autopilot goes out once, on the path heard most recently.
+    assert_eq!(
+        core.handle_frame(ms(40), gcs, &command(1, (255, 190), (1, 1), 400)),
+        forwarded(vec![radio])
+    );
+    core.handle_frame(ms(50), autopilot, &heartbeat(3, 1, 1));
+    assert_eq!(
+        core.handle_frame(ms(60), gcs, &command(2, (255, 190), (1, 1), 400)),
+        forwarded(vec![autopilot])
+    );
+}
+
+#[test]
+fn dedup_window_drops_the_second_copy_only_within_the_window() {
+    let options = RouterOptions { dedup_window: ms(100), ..RouterOptions::default() };
+    let Net { mut core, autopilot, gcs, sensor } = net(options);
+    let radio = core.add_link(link("radio"));
+    let frame = distance(9, 1, 158, 250);
+    assert_eq!(core.handle_frame(ms(200), sensor, &frame), forwarded(vec![autopilot, gcs, radio]));
+    assert_eq!(core.handle_frame(ms(250), radio, &frame).verdict, Verdict::Duplicate);
+    assert_eq!(core.handle_frame(ms(299), sensor, &frame).verdict, Verdict::Duplicate);
+    // 100 ms after the first copy the bytes count as new (a sequence number wrapped).
+    assert_eq!(core.handle_frame(ms(300), sensor, &frame).verdict, Verdict::Forwarded);
+    // Different bytes (next sequence number) are never duplicates.
+    assert_eq!(
+        core.handle_frame(ms(301), sensor, &distance(10, 1, 158, 250)).verdict,
+        Verdict::Forwarded
+    );
+}
+
+#[test]
+fn without_dedup_identical_frames_pass() {
+    let Net { mut core, sensor, .. } = net(RouterOptions::default());
+    let frame = distance(9, 1, 158, 250);
+    assert_eq!(core.handle_frame(ms(10), sensor, &frame).verdict, Verdict::Forwarded);
+    assert_eq!(core.handle_frame(ms(11), sensor, &frame).verdict, Verdict::Forwarded);
+}
+
+#[test]
+fn local_component_frames_coming_back_are_loops() {
+    let Net { mut core, autopilot, gcs, sensor } = net(RouterOptions::default());
+    let local = core.add_link(LinkOptions {
+        name: "heartbeat".into(),
+        local: true,
+        ..LinkOptions::default()
+    });
+    let own = heartbeat(7, 1, 191);
+    assert_eq!(core.handle_frame(ms(10), local, &own), forwarded(vec![autopilot, gcs, sensor]));
+    // Another router echoes it back on the gcs link.
+    assert_eq!(core.handle_frame(ms(11), gcs, &own).verdict, Verdict::Loop);
+    assert_eq!(core.links_of(1, 191), vec![local]);
+}
+
+#[test]
+fn filters_by_message_id_system_and_component() {
+    let mut core = RouterCore::new(RouterOptions::default(), table());
+    let autopilot = core.add_link(link("autopilot"));
+    // The ground station link takes no DISTANCE_SENSOR and nothing from component 158.
+    let gcs = core.add_link(LinkOptions {
+        name: "gcs".into(),
+        filter_out: Filter { block_msg_ids: vec![DISTANCE_SENSOR], ..Filter::default() },
+        ..LinkOptions::default()
+    });
+    let quiet_gcs = core.add_link(LinkOptions {
+        name: "quiet".into(),
+        filter_out: Filter { block_src_components: vec![158], ..Filter::default() },
+        ..LinkOptions::default()
+    });
+    // The sensor link may only send DISTANCE_SENSOR and HEARTBEAT, and only as system 1.
+    let sensor = core.add_link(LinkOptions {
+        name: "sensor".into(),
+        filter_in: Filter {
+            allow_msg_ids: vec![HEARTBEAT, DISTANCE_SENSOR],
+            allow_src_systems: vec![1],
+            ..Filter::default()
+        },
+        ..LinkOptions::default()
+    });
+    assert_eq!(
+        core.handle_frame(ms(1), sensor, &distance(0, 1, 158, 100)),
+        forwarded(vec![autopilot])
+    );
+    assert_eq!(
+        core.handle_frame(ms(2), sensor, &heartbeat(1, 1, 158)),
+        forwarded(vec![autopilot, gcs])
+    );
+    assert_eq!(
+        core.handle_frame(ms(3), sensor, &command(2, (1, 158), (0, 0), 1)).verdict,
+        Verdict::Filtered
+    );
+    assert_eq!(core.handle_frame(ms(4), sensor, &heartbeat(3, 2, 158)).verdict, Verdict::Filtered);
+    assert_eq!(
+        core.handle_frame(ms(5), autopilot, &heartbeat(0, 1, 1)),
+        forwarded(vec![gcs, quiet_gcs, sensor])
+    );
+    assert_eq!(core.counters(sensor).map(|c| c.rx_dropped), Some(2));
+}
+
+#[test]
+fn unknown_ids_are_broadcast_unchecked_and_teach_nothing() {
+    let Net { mut core, autopilot, gcs, sensor } = net(RouterOptions::default());
+    // A vendor message 42000 from a new system 7/1.
+    let vendor = frame_v2(0, 7, 1, 42_000, &[1, 2, 3]);
+    assert_eq!(core.handle_frame(ms(10), autopilot, &vendor), forwarded(vec![gcs, sensor]));
+    assert!(core.links_of(7, 1).is_empty());
+    assert_eq!(core.counters(autopilot).map(|c| c.unchecked), Some(1));
+
+    let strict = RouterOptions { forward_unknown: false, ..RouterOptions::default() };
+    let Net { mut core, autopilot, .. } = net(strict);
+    assert_eq!(core.handle_frame(ms(10), autopilot, &vendor).verdict, Verdict::Unknown);
+}
+
+#[test]
+fn invalid_frames_are_counted_not_routed() {
+    let Net { mut core, gcs, .. } = net(RouterOptions::default());
+    let mut bad = heartbeat(1, 255, 190);
+    bad[12] ^= 1;
+    let decision = core.handle_frame(ms(10), gcs, &bad);
+    assert!(matches!(decision.verdict, Verdict::Invalid(_)), "{decision:?}");
+    assert_eq!(core.counters(gcs).map(|c| c.bad_crc), Some(1));
+}
+
+#[test]
+fn down_links_count_drops_and_removed_links_forget_their_systems() {
+    let Net { mut core, autopilot, gcs, sensor } = net(RouterOptions::default());
+    core.set_link_up(gcs, false);
+    assert_eq!(core.handle_frame(ms(10), autopilot, &heartbeat(1, 1, 1)), forwarded(vec![sensor]));
+    assert_eq!(core.counters(gcs).map(|c| c.tx_dropped), Some(1));
+    assert!(core.status_line().contains("gcs (down)"), "{}", core.status_line());
+    core.set_link_up(gcs, true);
+    core.remove_link(sensor);
+    assert_eq!(
+        core.handle_frame(ms(20), gcs, &command(1, (255, 190), (1, 158), 1)).verdict,
+        Verdict::NoRoute
+    );
+    assert_eq!(core.handle_frame(ms(21), autopilot, &heartbeat(2, 1, 1)), forwarded(vec![gcs]));
+}
+
+#[test]
+fn byte_streams_of_several_links_interleave_in_pieces() {
+    let Net { mut core, autopilot, gcs, sensor } = net(RouterOptions::default());
+    let from_sensor = [distance(1, 1, 158, 100), distance(2, 1, 158, 101)].concat();
+    let from_gcs = command(1, (255, 190), (1, 1), 400);
+    // Three-byte pieces, alternating between the two links, with one byte of noise on the gcs link.
+    let mut noisy_gcs = vec![0x00];
+    noisy_gcs.extend_from_slice(&from_gcs);
+    let (mut a, mut b) = (from_sensor.chunks(3), noisy_gcs.chunks(3));
+    loop {
+        let (x, y) = (a.next(), b.next());
+        if x.is_none() && y.is_none() {
+            break;
+        }
+        if let Some(piece) = x {
+            core.handle_bytes(ms(10), sensor, piece, false);
+        }
+        if let Some(piece) = y {
+            core.handle_bytes(ms(10), gcs, piece, false);
+        }
+    }
+    let mut out = Vec::new();
+    while let Some(t) = core.poll_transmit() {
+        out.push((t.from, t.frame.to_vec(), t.destinations));
+    }
+    let mut sensor_frames: Vec<_> = out.iter().filter(|o| o.0 == sensor).collect();
+    assert_eq!(sensor_frames.len(), 2);
+    assert_eq!(sensor_frames.remove(0).1, distance(1, 1, 158, 100));
+    let gcs_frames: Vec<_> = out.iter().filter(|o| o.0 == gcs).collect();
+    assert_eq!(gcs_frames.len(), 1);
+    assert_eq!((&gcs_frames[0].1, &gcs_frames[0].2), (&from_gcs, &vec![autopilot]));
+    let counters = core.counters(gcs).expect("gcs link");
+    assert_eq!((counters.rx_frames, counters.garbage_bytes), (2, 1));
+    assert_eq!(core.counters(autopilot).map(|c| c.tx_frames), Some(5));
+}
+
+#[test]
+fn status_line_names_every_link_with_its_counters() {
+    let Net { mut core, autopilot, .. } = net(RouterOptions::default());
+    core.handle_frame(ms(10), autopilot, &heartbeat(1, 1, 1));
+    let line = core.status_line();
+    for name in ["autopilot: rx 2 (42 B) tx 2", "gcs: rx 1", "sensor: rx 1"] {
+        assert!(line.contains(name), "{line}");
+    }
+}
