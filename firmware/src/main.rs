@@ -1,0 +1,58 @@
+//! Teensy 4.0 entry point: wires the board (src/board/) to the host-tested app (the library).
+//! Nothing here decides anything: audio blocks, received bytes and time go in, bytes and the LED
+//! come out. On the host this binary only says where it runs.
+#![cfg_attr(target_os = "none", no_std, no_main)]
+
+#[cfg(target_os = "none")]
+mod board;
+
+#[cfg(target_os = "none")]
+#[imxrt_rt::entry]
+fn main() -> ! {
+    use propsonar_firmware::{App, BoardInfo, Port};
+
+    let mut hw = board::Board::take();
+    let mut app = App::new(BoardInfo::teensy40(board::SAMPLE_RATE_HZ), hw.flash.stored());
+    hw.telem.set_baud(app.telem_baud());
+    hw.audio.start();
+
+    loop {
+        let now_ms = hw.clock.now_ms();
+        hw.led.set(app.led_on(now_ms));
+
+        while let Some(block) = hw.audio.next_block() {
+            app.on_audio(now_ms, block.words());
+        }
+        let lost = hw.audio.take_overruns();
+        if lost > 0 {
+            app.on_audio_overrun(lost);
+        }
+
+        hw.telem.receive(|bytes| app.on_bytes(now_ms, Port::Telem, bytes));
+        hw.usb.poll(|bytes| app.on_bytes(now_ms, Port::Usb, bytes));
+
+        app.poll(hw.clock.now_ms());
+
+        hw.telem.send(app.tx_queue(Port::Telem));
+        hw.usb.send(app.tx_queue(Port::Usb));
+
+        if let Some(image) = app.take_persist_request() {
+            let ok = hw.flash.store(image);
+            app.on_persisted(ok);
+        }
+        if app.take_reboot_request() {
+            // Let the COMMAND_ACK leave before the reset.
+            hw.drain_outputs(&mut app);
+            cortex_m::peripheral::SCB::sys_reset();
+        }
+    }
+}
+
+#[cfg(not(target_os = "none"))]
+fn main() {
+    eprintln!(
+        "propsonar-firmware runs on a Teensy 4.0: build it with scripts/build-firmware.sh \
+         (the app logic is the propsonar_firmware library, tested on the host)"
+    );
+    std::process::exit(2);
+}

@@ -1,0 +1,120 @@
+//! Replays the recorded-frames fixture through the app exactly as the board feeds it (I2S slots,
+//! time, poll, queues drained), one fixture frame per step. Shared by the QEMU harness and the host
+//! run (examples/fixture_host.rs) so the two print comparable lines.
+
+use core::fmt;
+
+use propsonar_dsp::Estimate;
+
+use crate::app::{App, BoardInfo, Port, TEENSY_SAMPLE_RATE_HZ};
+use crate::fixture::Fixture;
+use crate::params::Params;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReplayError {
+    /// The fixture's frame length is not the one the default parameters use.
+    FrameLen { fixture: usize, app: usize },
+}
+
+pub struct Replay {
+    app: App,
+    sample_rate_hz: f32,
+    frame_len: usize,
+    tx_bytes: usize,
+}
+
+impl fmt::Debug for Replay {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Replay").field("frame_len", &self.frame_len).finish_non_exhaustive()
+    }
+}
+
+/// The header line both runs print: the config, and the rate the same config gives on the board.
+#[derive(Debug, Clone, Copy)]
+pub struct Header {
+    method: &'static str,
+    extraction: &'static str,
+    frame_len: usize,
+    hop_len: usize,
+    sample_rate_hz: f32,
+    board_hop_len: usize,
+}
+
+impl fmt::Display for Header {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let board_rate = TEENSY_SAMPLE_RATE_HZ / self.board_hop_len as f32;
+        write!(
+            f,
+            "config method {} extraction {} frame_len {} hop_len {} sample_rate_hz {:.0} board_hop_len {} board_rate_hz {:.3}",
+            self.method, self.extraction, self.frame_len, self.hop_len, self.sample_rate_hz, self.board_hop_len, board_rate
+        )
+    }
+}
+
+/// One frame's result line.
+#[derive(Debug, Clone, Copy)]
+pub struct Line {
+    pub frame: usize,
+    pub wall_m: f32,
+    pub estimate: Option<Estimate>,
+}
+
+impl fmt::Display for Line {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let e = self.estimate.unwrap_or_default();
+        write!(
+            f,
+            "frame {} wall_m {:.4} distance_m {:.6} delay_s {:.9} quality {} detected {}",
+            self.frame,
+            self.wall_m,
+            e.distance_m,
+            e.delay_s,
+            e.quality,
+            u8::from(e.detected)
+        )
+    }
+}
+
+impl Replay {
+    /// An app with the default parameters at the fixture's sample rate and no stored record.
+    pub fn new(fixture: &Fixture<'_>) -> Result<Self, ReplayError> {
+        let sample_rate_hz = fixture.sample_rate_hz as f32;
+        let app = App::new(BoardInfo { sample_rate_hz }, &[]);
+        let app_len = app.estimator().config().frame_len;
+        if app_len != fixture.frame_len {
+            return Err(ReplayError::FrameLen { fixture: fixture.frame_len, app: app_len });
+        }
+        Ok(Replay { app, sample_rate_hz, frame_len: fixture.frame_len, tx_bytes: 0 })
+    }
+
+    pub fn header(&self) -> Header {
+        let c = self.app.estimator().config();
+        Header {
+            method: c.method.as_str(),
+            extraction: c.extraction.as_str(),
+            frame_len: c.frame_len,
+            hop_len: c.hop_len,
+            sample_rate_hz: self.sample_rate_hz,
+            board_hop_len: Params::default().hop_len(TEENSY_SAMPLE_RATE_HZ),
+        }
+    }
+
+    /// Feeds frame `frame` (its slots) and runs the app's periodic work at that frame's time.
+    pub fn step(&mut self, frame: usize, wall_m: f32, slots: &[u32]) -> Line {
+        let now_ms = ((frame + 1) * self.frame_len) as f32 * 1000.0 / self.sample_rate_hz;
+        let now_ms = now_ms as u32;
+        self.app.on_audio(now_ms, slots);
+        self.app.poll(now_ms);
+        for port in [Port::Telem, Port::Usb] {
+            let q = self.app.tx_queue(port);
+            self.tx_bytes += q.len();
+            q.clear();
+        }
+        Line { frame, wall_m, estimate: self.app.last_estimate() }
+    }
+
+    /// MAVLink bytes the app produced so far (per port).
+    pub fn tx_bytes(&self) -> usize {
+        self.tx_bytes / 2
+    }
+}
