@@ -1,7 +1,8 @@
 //! Cuts a byte stream (serial, TCP) or a datagram (UDP) into whole MAVLink frames, sans-IO.
 //!
 //! Resynchronisation: a candidate that fails is skipped by one byte only, so line noise costs only
-//! the frames it damaged. Unknown message ids cannot be checksummed (no crc_extra); they are passed
+//! the frames it damaged; an incomplete candidate is not waited for when a whole checked frame
+//! already lies inside it (a false start must not hold back the frames behind it). Unknown message ids cannot be checksummed (no crc_extra); they are passed
 //! on unchecked as mavlink-router does, but only if no checked frame starts inside them and the next
 //! byte starts a frame (or the input ends there), so a false start cannot swallow real frames.
 
@@ -109,8 +110,13 @@ impl FrameSplitter {
 
 /// Judges the bytes starting at a magic byte.
 fn candidate(data: &[u8], table: &MessageTable, end_of_input: bool) -> Candidate {
-    let wait_or_reject =
-        if end_of_input { Candidate::Reject { bad_crc: false } } else { Candidate::NeedMore };
+    // Waiting for the rest of a candidate is pointless when a whole checked frame already sits
+    // inside what it would cover: the candidate is a false start in line noise.
+    let wait_or_reject = if end_of_input || checked_frame_inside(data, table) {
+        Candidate::Reject { bad_crc: false }
+    } else {
+        Candidate::NeedMore
+    };
     let header = match FrameHeader::parse(data) {
         Ok(header) => header,
         Err(FrameError::Truncated { .. }) => return wait_or_reject,
@@ -139,6 +145,13 @@ fn candidate(data: &[u8], table: &MessageTable, end_of_input: bool) -> Candidate
         Some(&next) if !is_magic(next) => Candidate::Reject { bad_crc: false },
         _ => Candidate::Accept { len, header, info: None },
     }
+}
+
+/// Whether a complete checksum-valid frame with a known id starts anywhere after `data[0]`.
+fn checked_frame_inside(data: &[u8], table: &MessageTable) -> bool {
+    (1..data.len())
+        .filter(|&i| is_magic(data[i]))
+        .any(|i| matches!(inner_known_frame(&data[i..], table), Inner::Valid))
 }
 
 /// Whether a checksum-valid frame with a known message id starts at `data[0]`.

@@ -227,6 +227,17 @@ fn false_start_with_unknown_id_cannot_swallow_a_real_frame() {
 }
 
 #[test]
+fn false_start_does_not_hold_back_the_last_frame_of_a_stream() {
+    // Noise announcing a 255-byte payload, then the last frame before the line goes quiet.
+    let noise = [0xFD, 0xFF, 0x00, 0x00, 0x00, 0x01, 0x01, 0x00, 0x00, 0x00];
+    let stream: Vec<u8> = [&noise[..], &HEARTBEAT_V2].concat();
+    for chunks in [&[1usize][..], &[stream.len()]] {
+        let (frames, _) = split_in_chunks(&stream, chunks);
+        assert_eq!(frames, vec![HEARTBEAT_V2.to_vec()], "{chunks:?}");
+    }
+}
+
+#[test]
 fn seeded_line_noise_costs_only_the_damaged_frames() {
     const SEED: u64 = 0x5EED_0006;
     const FRAMES: usize = 2000;
