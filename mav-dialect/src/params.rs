@@ -3,12 +3,19 @@
 //! defaults. The firmware stores them; ground stations and the companion read and set them.
 //!
 //! Values travel as PARAM_VALUE.param_value (f32) with param_type INT32 or REAL32; INT32 values are
-//! sent bytewise (the value's bits in the float, "bytewise" encoding as ArduPilot and PX4 do),
-//! see [`ParamDef::encode_value`]. Set values outside [min, max] are rejected (PARAM_VALUE with the
+//! C-cast to float (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST, as ArduPilot does, and what
+//! MAVProxy and pymavlink's mavparm assume); every INT32 range here is exact in an f32 (< 2^24).
+//! See [`ParamDef::encode_value`] and [`PARAM_ENCODING`]. Set values outside [min, max] are rejected (PARAM_VALUE with the
 //! old value is the reply, as in the PARAM protocol). Changes to FRAME_LEN, METHOD, SYSID, COMPID
 //! and BAUD take effect after MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN (see [`crate::commands`]).
 
-use crate::propsonar::MavParamType;
+use crate::propsonar::{MavParamType, MavProtocolCapability};
+
+/// The parameter value encoding the sensor uses, to advertise in AUTOPILOT_VERSION.capabilities.
+pub const PARAM_ENCODING: MavProtocolCapability =
+    MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST;
+/// Integers up to this magnitude are exact in an f32 (24-bit significand): the C-cast limit.
+const F32_EXACT_INT: f32 = 16_777_216.0;
 
 /// Longest parameter name (PARAM_VALUE.param_id is char[16], not NUL-terminated when full).
 pub const PARAM_NAME_MAX_LEN: usize = 16;
@@ -59,24 +66,24 @@ impl ParamDef {
         let in_range = value >= self.min && value <= self.max;
         match self.kind {
             ParamKind::Real32 => in_range && value.is_finite(),
-            ParamKind::Int32 => in_range && value == (value as i32) as f32,
+            ParamKind::Int32 => {
+                in_range && value.abs() < F32_EXACT_INT && value == (value as i32) as f32
+            }
         }
     }
 
-    /// PARAM_VALUE.param_value for `value`: REAL32 as is, INT32 bytewise (the i32's bits).
+    /// PARAM_VALUE.param_value for `value` (C-cast: INT32 values are the integer as a float).
     pub fn encode_value(&self, value: f32) -> f32 {
         match self.kind {
             ParamKind::Real32 => value,
-            ParamKind::Int32 => f32::from_bits((value as i32) as u32),
+            ParamKind::Int32 => (value as i32) as f32,
         }
     }
 
-    /// Inverse of [`encode_value`](Self::encode_value) for a PARAM_SET.param_value.
-    pub fn decode_value(&self, wire: f32) -> f32 {
-        match self.kind {
-            ParamKind::Real32 => wire,
-            ParamKind::Int32 => wire.to_bits() as i32 as f32,
-        }
+    /// The value a PARAM_SET.param_value asks for, or None if this parameter cannot take it
+    /// (out of range, not finite, a fraction for INT32, or read-only).
+    pub fn decode_set(&self, wire: f32) -> Option<f32> {
+        (!self.read_only && self.accepts(wire)).then_some(wire)
     }
 
     /// param_id bytes: the name, NUL-padded to 16 bytes.

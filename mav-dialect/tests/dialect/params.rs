@@ -1,5 +1,5 @@
 //! The parameter table: names fit PARAM_VALUE.param_id, are unique, defaults are accepted,
-//! INT32 values survive the bytewise float encoding, lookups by param_id work.
+//! INT32 values survive the C-cast float encoding, PARAM_SET values are checked, lookups work.
 
 use propsonar_dialect::params::{self, ParamKind, ALL, PARAM_NAME_MAX_LEN};
 use propsonar_dialect::propsonar::MavParamType;
@@ -32,14 +32,21 @@ fn defaults_are_within_their_ranges() {
 }
 
 #[test]
-fn int32_parameters_refuse_fractions_and_round_trip_bytewise() {
+fn int32_parameters_refuse_fractions_and_round_trip_c_cast() {
     assert!(!params::FRAME_LEN.accepts(2048.5));
+    assert_eq!(
+        params::PARAM_ENCODING.bits(),
+        131_072,
+        "MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST"
+    );
     for def in ALL.iter().filter(|d| d.kind == ParamKind::Int32) {
         for value in [def.min, def.default, def.max] {
             let wire = def.encode_value(value);
-            assert_eq!(wire.to_bits(), value as i32 as u32, "{}: the i32's bits", def.name);
-            assert_eq!(def.decode_value(wire), value, "{}", def.name);
+            assert_eq!(wire, value, "{}: C-cast keeps the integer", def.name);
+            let expected = if def.read_only { None } else { Some(value) };
+            assert_eq!(def.decode_set(wire), expected, "{}", def.name);
         }
+        assert_eq!(def.decode_set(def.max + 1.0), None, "{}", def.name);
         assert_eq!(def.kind.mav_param_type(), MavParamType::MAV_PARAM_TYPE_INT32);
     }
     let real = params::MAX_DIST_M;
