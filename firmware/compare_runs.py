@@ -5,7 +5,8 @@ Both print one line per frame: `frame I wall_m W distance_m D delay_s T quality 
 (QEMU adds `instructions N`) after a `config ...` header. Fails (exit 1) if the frame sets differ
 or any distance differs by more than 1 mm. Prints instructions per frame and the CPU share they
 mean on the Teensy 4.0 (600 MHz, at the firmware's default estimate rate), and writes that to
-the results file. Usage: compare_runs.py HOST.txt QEMU.txt [--results docs/results/firmware-cpu.md]
+the results file. Also checks the stack peak the QEMU run measured against the Teensy's stack.
+Usage: compare_runs.py HOST.txt QEMU.txt [--results docs/results/firmware-cpu.md]
 """
 import argparse
 import statistics
@@ -14,10 +15,12 @@ import sys
 TOLERANCE_M = 0.001
 CPU_HZ = 600e6
 GOAL_SHARE = 0.25
+# The board's main frame holds a little more than the harness's (drivers, USB buffers).
+STACK_MARGIN_BYTES = 16 * 1024
 
 
 def parse(path):
-    frames, header, calibration = {}, {}, {}
+    frames, header, calibration, stack = {}, {}, {}, {}
     for line in open(path):
         words = line.split()
         if not words:
@@ -30,9 +33,11 @@ def parse(path):
             header = rest
         elif words[0] == "calibration":
             calibration = rest
+        elif words[0] == "stack":
+            stack = rest
         elif words[0] in ("error:", "panic:"):
             sys.exit(f"{path}: {line.strip()}")
-    return header, calibration, frames
+    return header, calibration, stack, frames
 
 
 def main():
@@ -41,8 +46,10 @@ def main():
     ap.add_argument("qemu")
     ap.add_argument("--results")
     args = ap.parse_args()
-    h_cfg, _, host = parse(args.host)
-    q_cfg, q_cal, qemu = parse(args.qemu)
+    h_cfg, _, _, host = parse(args.host)
+    q_cfg, q_cal, q_stack, qemu = parse(args.qemu)
+    if not q_stack:
+        sys.exit("the QEMU run did not report its stack peak (did it finish?)")
     if not host or sorted(host) != sorted(qemu):
         sys.exit(f"frame sets differ: host {len(host)} frames, qemu {len(qemu)} frames")
     if h_cfg != q_cfg:
@@ -85,6 +92,15 @@ def main():
                     f"{share_peak * 100:.1f} %); goal < {GOAL_SHARE * 100:.0f} %\n")
             f.write(f"- host vs QEMU distances: worst difference {worst * 1e3:.4f} mm over "
                     f"{len(host)} frames (limit 1 mm)\n")
+    peak_stack, limit = int(q_stack["peak_bytes"]), int(q_stack["teensy_limit_bytes"])
+    print(f"stack peak (app + estimator rebuild, measured in QEMU): {peak_stack} B of the Teensy's "
+          f"{limit} B (margin required {STACK_MARGIN_BYTES} B)")
+    if args.results:
+        with open(args.results, "a") as f:
+            f.write(f"- stack peak measured in QEMU (same app code, incl. an estimator rebuild): "
+                    f"{peak_stack} B of {limit} B on the Teensy\n")
+    if peak_stack + STACK_MARGIN_BYTES > limit:
+        sys.exit(f"stack peak {peak_stack} B + margin exceeds the Teensy stack of {limit} B")
     if worst > TOLERANCE_M:
         sys.exit(f"QEMU distances differ from the host run by up to {worst * 1e3:.3f} mm (> 1 mm)")
 

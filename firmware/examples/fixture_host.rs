@@ -5,7 +5,7 @@
 use std::process::ExitCode;
 
 use propsonar_firmware::fixture::Fixture;
-use propsonar_firmware::replay::Replay;
+use propsonar_firmware::replay::{self, Replay};
 
 fn main() -> ExitCode {
     let path = std::env::args().nth(1).unwrap_or_else(|| "fixtures/frames.bin".into());
@@ -23,8 +23,10 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let mut replay = match Replay::new(&fixture) {
-        Ok(r) => Box::new(r),
+    let slot = Box::leak(Box::new(std::mem::MaybeUninit::uninit()));
+    let mut app = Box::new(replay::app_for(&fixture, slot));
+    let mut replay = match Replay::new(&mut app, &fixture) {
+        Ok(r) => r,
         Err(e) => {
             eprintln!("fixture_host: {path}: {e:?}");
             return ExitCode::from(2);

@@ -2,11 +2,13 @@
 //! LED and persistence/reboot requests out. Owns the estimator, the parameters and the schedules;
 //! the board only moves data (see main.rs). Everything here runs and is tested on the host.
 
+use core::mem::MaybeUninit;
 use propsonar_dialect::commands::{classify, CommandRefusal, SensorCommand};
 use propsonar_dialect::propsonar::{
     MavCmd, MavResult, MavState, COMMAND_LONG_DATA, PARAM_REQUEST_READ_DATA, PARAM_SET_DATA,
 };
 use propsonar_dialect::{DecodedFrame, Decoder, FrameBuf, FrameWriter, MessageData, MAX_FRAME_LEN};
+
 use propsonar_dsp::{Estimate, Estimator, Method, MicroFft};
 
 use crate::audio::{FrameAssembler, FrameLevels, SILENCE_DBFS};
@@ -84,10 +86,11 @@ impl Every {
     }
 }
 
-pub struct App {
+pub struct App<'e> {
     board: BoardInfo,
     params: Params,
-    estimator: FirmwareEstimator,
+    /// In storage the caller provides (see [`App::new`]): it is the one large part.
+    estimator: &'e mut FirmwareEstimator,
     /// Frame length and method in use (changed parameters apply after a reboot).
     frame_len: usize,
     method: Method,
@@ -125,7 +128,7 @@ pub struct App {
     now_ms: u32,
 }
 
-impl core::fmt::Debug for App {
+impl core::fmt::Debug for App<'_> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.debug_struct("App")
             .field("params", &self.params)
@@ -134,10 +137,17 @@ impl core::fmt::Debug for App {
     }
 }
 
-impl App {
+impl<'e> App<'e> {
     /// Starts from the persisted record (`stored`: the flash contents; anything invalid means
     /// defaults). Never fails: stored parameters the estimator refuses fall back to defaults.
-    pub fn new(board: BoardInfo, stored: &[u8]) -> Self {
+    ///
+    /// The estimator (~115 KiB) is built straight into `estimator_slot`, so it is never copied
+    /// around on the way: on the board the slot is in main's frame, next to the app (~45 KiB).
+    pub fn new(
+        board: BoardInfo,
+        stored: &[u8],
+        estimator_slot: &'e mut MaybeUninit<FirmwareEstimator>,
+    ) -> Self {
         let mut params = Params::default();
         let mut baseline = [0.0; calibration::MAX_SERIES_LEN];
         let mut baseline_len = 0;
@@ -147,19 +157,11 @@ impl App {
             baseline_len = record.calibration_into(&mut baseline);
             baseline_meta = record.calibration_meta();
         }
-        let estimator = match build_estimator(
-            &params,
-            board.sample_rate_hz,
-            params.frame_len(),
-            params.method(),
-        ) {
-            Some(e) => e,
-            None => {
-                params = Params::default();
-                baseline_len = 0;
-                default_estimator(board.sample_rate_hz)
-            }
-        };
+        if !estimator_fits(&params, board.sample_rate_hz) {
+            params = Params::default();
+            baseline_len = 0;
+        }
+        let estimator = build_into(estimator_slot, &params, board.sample_rate_hz);
         let (frame_len, hop_len, method) = {
             let c = estimator.config();
             (c.frame_len, c.hop_len, c.method)
@@ -220,7 +222,7 @@ impl App {
     }
 
     pub fn estimator(&self) -> &FirmwareEstimator {
-        &self.estimator
+        self.estimator
     }
 
     pub fn last_estimate(&self) -> Option<Estimate> {
@@ -473,7 +475,7 @@ impl App {
             now_ms,
             sample_rate_hz: self.board.sample_rate_hz,
             estimate_rate_hz: self.estimate_rate_hz,
-            estimator: &self.estimator,
+            estimator: self.estimator,
             last: self.last,
             levels: self.levels,
             clip_total: self.clip_total,
@@ -491,7 +493,7 @@ impl App {
         let mut msgs: heapless::Vec<OutMessage, 32> = heapless::Vec::new();
         for slice in telemetry::delay_series(
             &self.params,
-            &self.estimator,
+            self.estimator,
             self.board.sample_rate_hz,
             self.series_sequence,
             now_ms,
@@ -568,13 +570,15 @@ impl App {
     /// reboot); false, with nothing changed, if the estimator refuses them. The calibration is
     /// kept: it depends on frame length and method only.
     fn rebuild_estimator(&mut self) -> bool {
-        let Some(estimator) =
-            build_estimator(&self.params, self.board.sample_rate_hz, self.frame_len, self.method)
-        else {
+        let config = self.params.estimator_config_with(
+            self.board.sample_rate_hz,
+            self.frame_len,
+            self.method,
+        );
+        if !replace(self.estimator, config, &self.params.geometry()) {
             return false;
-        };
-        let hop = estimator.config().hop_len;
-        self.estimator = estimator;
+        }
+        let hop = self.estimator.config().hop_len;
         if self.baseline_len > 0 {
             self.apply_baseline();
         }
@@ -722,25 +726,49 @@ impl App {
     }
 }
 
-fn build_estimator(
-    params: &Params,
-    sample_rate_hz: f32,
-    frame_len: usize,
-    method: Method,
-) -> Option<FirmwareEstimator> {
-    FirmwareEstimator::new(
-        params.estimator_config_with(sample_rate_hz, frame_len, method),
-        &params.geometry(),
-    )
-    .ok()
+/// Whether the estimator accepts these parameters (checked without building one).
+fn estimator_fits(params: &Params, sample_rate_hz: f32) -> bool {
+    let config = params.estimator_config(sample_rate_hz);
+    config.frame_len <= MAX_FRAME
+        && config.validate().is_ok()
+        && params.geometry().validate().is_ok()
 }
 
-fn default_estimator(sample_rate_hz: f32) -> FirmwareEstimator {
-    let p = Params::default();
-    match build_estimator(&p, sample_rate_hz, p.frame_len(), p.method()) {
-        Some(e) => e,
-        // The defaults are valid at every sample rate dsp supports (tested); a board passing
-        // an unsupported rate is a programming error.
-        None => panic!("default estimator config rejected for this sample rate"),
+/// Builds the estimator for `params` into `slot`. Not inlined: the one temporary the dsp
+/// constructor returns lives in this frame only, so callers' frames stay small.
+#[inline(never)]
+fn build_into<'s>(
+    slot: &'s mut MaybeUninit<FirmwareEstimator>,
+    params: &Params,
+    sample_rate_hz: f32,
+) -> &'s mut FirmwareEstimator {
+    match FirmwareEstimator::new(params.estimator_config(sample_rate_hz), &params.geometry()) {
+        Ok(e) => slot.write(e),
+        Err(_) => {
+            let d = Params::default();
+            match FirmwareEstimator::new(d.estimator_config(sample_rate_hz), &d.geometry()) {
+                Ok(e) => slot.write(e),
+                // The defaults are valid at every sample rate dsp supports (tested); a board
+                // passing an unsupported rate is a programming error.
+                Err(_) => panic!("default estimator config rejected for this sample rate"),
+            }
+        }
+    }
+}
+
+/// Replaces `estimator` with one for `config`; false (unchanged) if refused. Not inlined, for the
+/// same reason as [`build_into`].
+#[inline(never)]
+fn replace(
+    estimator: &mut FirmwareEstimator,
+    config: propsonar_dsp::EstimatorConfig,
+    geometry: &propsonar_dsp::Geometry,
+) -> bool {
+    match FirmwareEstimator::new(config, geometry) {
+        Ok(e) => {
+            *estimator = e;
+            true
+        }
+        Err(_) => false,
     }
 }

@@ -8,6 +8,8 @@ pub mod audio;
 pub mod calibration;
 pub mod fixture;
 pub mod led;
+/// The Teensy 4.0 memory split (FlexRAM banks, stack, flash program region), shared with build.rs.
+pub mod memory_layout;
 pub mod params;
 pub mod replay;
 pub mod storage;

@@ -12,7 +12,14 @@ fn main() -> ! {
     use propsonar_firmware::{App, BoardInfo, Port};
 
     let mut hw = board::Board::take();
-    let mut app = App::new(BoardInfo::teensy40(board::SAMPLE_RATE_HZ), hw.flash.stored());
+    // The estimator's storage and the app live in this frame (the stack is in DTCM; see
+    // memory_layout.rs for its size, which the QEMU harness checks against the same code).
+    let mut estimator_slot = core::mem::MaybeUninit::uninit();
+    let mut app = App::new(
+        BoardInfo::teensy40(board::SAMPLE_RATE_HZ),
+        hw.flash.stored(),
+        &mut estimator_slot,
+    );
     hw.telem.set_baud(app.telem_baud());
     hw.audio.start();
 

@@ -6,9 +6,19 @@ use core::fmt;
 
 use propsonar_dsp::Estimate;
 
-use crate::app::{App, BoardInfo, Port, TEENSY_SAMPLE_RATE_HZ};
+use core::mem::MaybeUninit;
+
+use crate::app::{App, BoardInfo, FirmwareEstimator, Port, TEENSY_SAMPLE_RATE_HZ};
 use crate::fixture::Fixture;
-use crate::params::Params;
+use crate::params::{idx, Params};
+
+use propsonar_dialect::params as table;
+use propsonar_dialect::propsonar::{MavMessage, PARAM_SET_DATA};
+use propsonar_dialect::{FrameWriter, MAX_FRAME_LEN};
+
+/// The ground station identity the replay's PARAM_SET comes from (QGroundControl's).
+const GCS_SYSID: u8 = 255;
+const GCS_COMPID: u8 = 190;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ReplayError {
@@ -16,14 +26,14 @@ pub enum ReplayError {
     FrameLen { fixture: usize, app: usize },
 }
 
-pub struct Replay {
-    app: App,
+pub struct Replay<'a, 'e> {
+    app: &'a mut App<'e>,
     sample_rate_hz: f32,
     frame_len: usize,
     tx_bytes: usize,
 }
 
-impl fmt::Debug for Replay {
+impl fmt::Debug for Replay<'_, '_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Replay").field("frame_len", &self.frame_len).finish_non_exhaustive()
     }
@@ -75,11 +85,23 @@ impl fmt::Display for Line {
     }
 }
 
-impl Replay {
-    /// An app with the default parameters at the fixture's sample rate and no stored record.
-    pub fn new(fixture: &Fixture<'_>) -> Result<Self, ReplayError> {
+/// The app the replay runs: default parameters at the fixture's sample rate, no stored record.
+/// Built by the caller exactly as the board's main builds its app (in the caller's frame), so the
+/// QEMU harness's stack measurement sees the board's construction path.
+pub fn app_for<'e>(
+    fixture: &Fixture<'_>,
+    estimator_slot: &'e mut MaybeUninit<FirmwareEstimator>,
+) -> App<'e> {
+    App::new(BoardInfo { sample_rate_hz: fixture.sample_rate_hz as f32 }, &[], estimator_slot)
+}
+
+impl<'a, 'e> Replay<'a, 'e> {
+    /// Replays into `app` (from [`app_for`]). Before the first frame the app is sent a PARAM_SET
+    /// that rebuilds the estimator (to the same value), so the stack measurement covers it too.
+    pub fn new(app: &'a mut App<'e>, fixture: &Fixture<'_>) -> Result<Self, ReplayError> {
         let sample_rate_hz = fixture.sample_rate_hz as f32;
-        let app = App::new(BoardInfo { sample_rate_hz }, &[]);
+        let set = rebuild_request(app.params());
+        app.on_bytes(0, Port::Telem, &set.0[..set.1]);
         let app_len = app.estimator().config().frame_len;
         if app_len != fixture.frame_len {
             return Err(ReplayError::FrameLen { fixture: fixture.frame_len, app: app_len });
@@ -117,4 +139,19 @@ impl Replay {
     pub fn tx_bytes(&self) -> usize {
         self.tx_bytes / 2
     }
+}
+
+/// A PARAM_SET of PSN_MAX_DIST to its current value, from a ground station (255, 190).
+fn rebuild_request(params: &Params) -> ([u8; MAX_FRAME_LEN], usize) {
+    let mut buf = [0u8; MAX_FRAME_LEN];
+    let msg = MavMessage::PARAM_SET(PARAM_SET_DATA {
+        target_system: params.sysid(),
+        target_component: params.compid(),
+        param_id: table::param_id_bytes(table::MAX_DIST_M.name).into(),
+        param_value: params.get(idx::MAX_DIST),
+        param_type: table::MAX_DIST_M.kind.mav_param_type(),
+    });
+    let len =
+        FrameWriter::new(GCS_SYSID, GCS_COMPID).write(&msg, &mut buf).map(|f| f.len()).unwrap_or(0);
+    (buf, len)
 }
