@@ -14,6 +14,8 @@ import sys
 
 TOLERANCE_M = 0.001
 CPU_HZ = 600e6
+# PSN_RATE_HZ's maximum (propsonar-dialect params): the fastest estimate rate the sensor offers.
+MAX_RATE_HZ = 50.0
 GOAL_SHARE = 0.25
 # The board's main frame holds a little more than the harness's (drivers, USB buffers).
 STACK_MARGIN_BYTES = 16 * 1024
@@ -73,8 +75,10 @@ def main():
           f"(limit {TOLERANCE_M * 1e3:.0f} mm)")
     print(f"instructions per frame: mean {mean:.0f} (frames 1..), max {peak} "
           f"(calibration: {q_cal.get('instructions_per_tick', '?')} instructions per SysTick tick)")
+    share_max = mean * MAX_RATE_HZ / CPU_HZ
     print(f"CPU share at 600 MHz, {rate_hz:.2f} estimates/s: {share * 100:.1f} % (worst frame "
-          f"{share_peak * 100:.1f} %), goal < {GOAL_SHARE * 100:.0f} %")
+          f"{share_peak * 100:.1f} %), goal < {GOAL_SHARE * 100:.0f} %; at {MAX_RATE_HZ:.0f} Hz "
+          f"(PSN_RATE_HZ max): {share_max * 100:.1f} %")
     if args.results:
         with open(args.results, "w") as f:
             f.write("# Firmware CPU share (Teensy 4.0, 600 MHz)\n\n")
@@ -90,6 +94,8 @@ def main():
             f.write(f"- CPU share at 600 MHz, assuming one instruction per cycle (code in ITCM, "
                     f"data in DTCM: zero wait states): **{share * 100:.1f} %** (worst frame "
                     f"{share_peak * 100:.1f} %); goal < {GOAL_SHARE * 100:.0f} %\n")
+            f.write(f"- at the fastest rate offered ({MAX_RATE_HZ:.0f} Hz, PSN_RATE_HZ maximum, "
+                    f"overlapping frames): {share_max * 100:.1f} %\n")
             f.write(f"- host vs QEMU distances: worst difference {worst * 1e3:.4f} mm over "
                     f"{len(host)} frames (limit 1 mm)\n")
     peak_stack, limit = int(q_stack["peak_bytes"]), int(q_stack["teensy_limit_bytes"])
@@ -101,6 +107,8 @@ def main():
                     f"{peak_stack} B of {limit} B on the Teensy\n")
     if peak_stack + STACK_MARGIN_BYTES > limit:
         sys.exit(f"stack peak {peak_stack} B + margin exceeds the Teensy stack of {limit} B")
+    if share > GOAL_SHARE:
+        sys.exit(f"CPU share {share * 100:.1f} % above the {GOAL_SHARE * 100:.0f} % goal")
     if worst > TOLERANCE_M:
         sys.exit(f"QEMU distances differ from the host run by up to {worst * 1e3:.3f} mm (> 1 mm)")
 

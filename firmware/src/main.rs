@@ -28,7 +28,10 @@ fn main() -> ! {
         hw.led.set(app.led_on(now_ms));
 
         while let Some(block) = hw.audio.next_block() {
-            app.on_audio(now_ms, block.words());
+            hw.cpu.measure(|| app.on_audio(now_ms, block.words()));
+        }
+        if let Some(permille) = hw.cpu.take_permille() {
+            app.set_cpu_load(permille);
         }
         let lost = hw.audio.take_overruns();
         if lost > 0 {

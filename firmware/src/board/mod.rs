@@ -4,6 +4,7 @@
 
 mod audio;
 mod clock;
+mod cpu_load;
 mod flash;
 mod telem_uart;
 mod usb_serial;
@@ -16,6 +17,7 @@ use usb_device::bus::UsbBusAllocator;
 
 pub use audio::Audio;
 pub use clock::Clock;
+pub use cpu_load::CpuLoad;
 pub use flash::ParamFlash;
 pub use telem_uart::TelemUart;
 pub use usb_serial::UsbSerial;
@@ -47,6 +49,7 @@ impl Led {
 
 pub struct Board {
     pub clock: Clock,
+    pub cpu: CpuLoad,
     pub led: Led,
     pub audio: Audio,
     pub telem: TelemUart,
@@ -60,6 +63,10 @@ impl Board {
         static mut USB_BUS: Option<UsbBusAllocator<bsp::usbd::BusAdapter>> = None;
         let board::Resources { pins, mut gpio2, gpt1, lpuart6, usb, mut dma, sai1, .. } =
             board::t40(board::instances());
+        let Some(core) = cortex_m::Peripherals::take() else {
+            panic!("core peripherals taken twice");
+        };
+        let cpu = CpuLoad::new(core.DCB, core.DWT);
         let mut led = Led(board::led(&mut gpio2, pins.p13));
         led.set(true);
         let clock = Clock::new(gpt1);
@@ -76,7 +83,7 @@ impl Board {
             bsp::hal::sai::Pins { sync: pins.p20, bclk: pins.p21, data: pins.p8 },
             channel,
         );
-        Board { clock, led, audio, telem, usb, flash: ParamFlash::new() }
+        Board { clock, cpu, led, audio, telem, usb, flash: ParamFlash::new() }
     }
 
     /// Keeps sending for a moment (e.g. the COMMAND_ACK before a reboot).
