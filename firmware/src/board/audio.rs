@@ -70,6 +70,7 @@ impl Audio {
     /// channel; nothing runs until [`Audio::start`].
     pub fn new<Mclk, Sync, Bclk, Data>(
         sai1: bsp::ral::sai::SAI1,
+        gpr: bsp::ral::iomuxc_gpr::IOMUXC_GPR,
         mclk: Mclk,
         pins: sai::Pins<Sync, Bclk, Data>,
         mut dma: Channel,
@@ -82,6 +83,10 @@ impl Audio {
         <Data as hal::iomuxc::sai::Pin<hal::iomuxc::consts::U1>>::Signal:
             hal::iomuxc::sai::RxDataSignal<Index = hal::iomuxc::consts::U0>,
     {
+        // SAI1's MCLK1 = SAI1_CLK_ROOT (the audio PLL), driven out (pin 23, unused by MEMS mics):
+        // with the direction left at "input" the SAI would take MCLK from the pad (what the
+        // Teensy Audio Library sets too: MCLK1_SEL 0, MCLK_DIR 1).
+        bsp::ral::modify_reg!(bsp::ral::iomuxc_gpr, gpr, GPR1, SAI1_MCLK1_SEL: 0, SAI1_MCLK_DIR: 1);
         let sai = sai::Sai::from_rx(sai1, mclk, pins);
         let mut config = sai::SaiConfig::i2s(sai::bclk_div(BCLK_DIVIDER));
         // MCLK1 = SAI1_CLK_ROOT (audio PLL), not the bus clock.
