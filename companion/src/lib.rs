@@ -5,11 +5,13 @@
 
 pub mod cli;
 pub mod config;
+pub mod control;
+pub mod eval;
 pub mod heartbeat;
 pub mod link;
 pub mod mavframe;
-pub mod router;
-pub mod tlog;
-pub mod control;
 pub mod mission;
+pub mod plot;
+pub mod router;
 pub mod sitl;
+pub mod tlog;

@@ -18,11 +18,20 @@ struct Cli {
 enum Command {
     /// Route MAVLink between serial, UDP and TCP links (router + companion heartbeat).
     Run(propsonar::cli::run::Args),
+    /// Estimate the wall distance from a two-mic WAV (CSV/JSONL, optional delay-time heatmap).
+    Estimate(propsonar::cli::estimate::Args),
+    /// Render a simulated two-mic recording near a wall (WAV + truth sidecar).
+    Simulate(propsonar::cli::simulate::Args),
+    /// Run the accuracy evaluation on simulated scenes (report, CSV and plots).
+    Eval(propsonar::cli::eval::Args),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Run(args) => propsonar::cli::run::run(args),
+        Command::Estimate(args) => propsonar::cli::estimate::run(args),
+        Command::Simulate(args) => propsonar::cli::simulate::run(args),
+        Command::Eval(args) => propsonar::cli::eval::run(args),
     }
 }
 

@@ -7,6 +7,7 @@
 //! correct delays and Doppler. Everything is seeded and deterministic. [`wav`] reads and writes WAV.
 
 pub mod data;
+pub mod dsp_geometry;
 pub mod error;
 pub mod fractional_delay;
 pub mod geometry;

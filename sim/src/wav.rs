@@ -91,12 +91,14 @@ pub enum WavError {
 /// Reads a whole WAV file into deinterleaved f32 channels.
 pub fn read_wav(path: impl AsRef<Path>) -> Result<Wav, WavError> {
     let path = path.as_ref();
-    let file = std::fs::File::open(path)
-        .map_err(|source| WavError::Open { path: path.to_path_buf(), source })?;
-    let reader = hound::WavReader::new(std::io::BufReader::new(file))
-        .map_err(|source| WavError::Format { path: path.to_path_buf(), source })?;
+    let reader = open_reader(path)?;
     let spec = reader.spec();
     let n_ch = usize::from(spec.channels.max(1));
+    if let Some(fast) = read_pcm_fast(reader, path)? {
+        return Ok(Wav { sample_rate_hz: spec.sample_rate, channels: deinterleave(&fast, n_ch) });
+    }
+    // Other encodings (8/32-bit int, odd sizes) through hound's generic sample iterator.
+    let reader = open_reader(path)?;
     let interleaved: Vec<f32> = match (spec.sample_format, spec.bits_per_sample) {
         (hound::SampleFormat::Float, 32) => reader.into_samples::<f32>().collect::<Result<_, _>>(),
         (hound::SampleFormat::Int, bits @ 1..=32) => {
@@ -112,6 +114,19 @@ pub fn read_wav(path: impl AsRef<Path>) -> Result<Wav, WavError> {
         }
     }
     .map_err(|source| WavError::Format { path: path.to_path_buf(), source })?;
+    Ok(Wav { sample_rate_hz: spec.sample_rate, channels: deinterleave(&interleaved, n_ch) })
+}
+
+type FileReader = hound::WavReader<std::io::BufReader<std::fs::File>>;
+
+fn open_reader(path: &Path) -> Result<FileReader, WavError> {
+    let file = std::fs::File::open(path)
+        .map_err(|source| WavError::Open { path: path.to_path_buf(), source })?;
+    hound::WavReader::new(std::io::BufReader::new(file))
+        .map_err(|source| WavError::Format { path: path.to_path_buf(), source })
+}
+
+fn deinterleave(interleaved: &[f32], n_ch: usize) -> Vec<Vec<f32>> {
     let frames = interleaved.len() / n_ch;
     let mut channels = vec![Vec::with_capacity(frames); n_ch];
     for frame in interleaved.chunks_exact(n_ch) {
@@ -119,7 +134,33 @@ pub fn read_wav(path: impl AsRef<Path>) -> Result<Wav, WavError> {
             ch.push(s);
         }
     }
-    Ok(Wav { sample_rate_hz: spec.sample_rate, channels })
+    channels
+}
+
+/// 16-bit PCM and 32-bit float decoded straight from the data chunk's bytes (hound has parsed
+/// the header and stops at the data), several times faster than per-sample decoding.
+fn read_pcm_fast(reader: FileReader, path: &Path) -> Result<Option<Vec<f32>>, WavError> {
+    use std::io::Read;
+    let spec = reader.spec();
+    let width = match (spec.sample_format, spec.bits_per_sample) {
+        (hound::SampleFormat::Int, 16) => 2,
+        (hound::SampleFormat::Float, 32) => 4,
+        _ => return Ok(None),
+    };
+    let samples = reader.len() as usize;
+    let mut bytes = vec![0u8; samples * width];
+    reader.into_inner().read_exact(&mut bytes).map_err(|e| WavError::Format {
+        path: path.to_path_buf(),
+        source: hound::Error::IoError(e),
+    })?;
+    let out = match width {
+        2 => bytes
+            .chunks_exact(2)
+            .map(|b| f32::from(i16::from_le_bytes([b[0], b[1]])) / 32768.0)
+            .collect(),
+        _ => bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect(),
+    };
+    Ok(Some(out))
 }
 
 /// Writes deinterleaved channels (all the same length, at least one) as a WAV file.

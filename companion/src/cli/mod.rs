@@ -3,7 +3,10 @@
 //! Contract (DESIGN.md): exit 0 on success, 2 on bad usage or bad input with a one-line error naming
 //! the problem, 1 on a runtime failure.
 
+pub mod estimate;
+pub mod eval;
 pub mod run;
+pub mod simulate;
 
 use std::process::ExitCode;
 

@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# Speed of `propsonar estimate` (issue 3 part 5): whole process over a 60 s two-mic file at
+# N = 2048, pinned to one core, best and median of RUNS runs. CPU time (user + sys) is the
+# one-core cost; wall time is shown too (it includes waiting when the machine is shared).
+# Writes docs/results/bench-estimate.md. Usage: scripts/bench-estimate.sh [RUNS]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+RUNS="${1:-7}"
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-target}"
+cargo build --release --quiet -p propsonar
+BIN="$CARGO_TARGET_DIR/release/propsonar"
+WORK="$(mktemp -d)"
+trap 'rm -rf "$WORK"' EXIT
+DURATION_S=60
+"$BIN" simulate --distance 0.8 --duration "$DURATION_S" --source recorded --noise snr20 \
+    --out "$WORK/bench.wav" 2>/dev/null
+PIN=""
+command -v taskset >/dev/null 2>&1 && PIN="taskset -c 0"
+results=()
+for method in beam channel; do
+    cpu=(); wall=()
+    for _ in $(seq "$RUNS"); do
+        # /usr/bin/time is not always installed: use bash's TIMEFORMAT (real user sys).
+        t=$( { TIMEFORMAT='%R %U %S'; time $PIN "$BIN" estimate "$WORK/bench.wav" --method "$method" \
+              >/dev/null 2>"$WORK/err"; } 2>&1 )
+        read -r real user sys <<<"$t"
+        cpu+=("$(awk -v u="$user" -v s="$sys" 'BEGIN { print u + s }')"); wall+=("$real")
+    done
+    best_cpu=$(printf '%s\n' "${cpu[@]}" | sort -g | head -1)
+    med_cpu=$(printf '%s\n' "${cpu[@]}" | sort -g | sed -n "$(( (RUNS + 1) / 2 ))p")
+    best_wall=$(printf '%s\n' "${wall[@]}" | sort -g | head -1)
+    x_best=$(awk -v d="$DURATION_S" -v c="$best_cpu" 'BEGIN { print d / c }')
+    x_med=$(awk -v d="$DURATION_S" -v c="$med_cpu" 'BEGIN { print d / c }')
+    results+=("$(printf '| %s | %.3f | %.3f | %.0fx | %.0fx | %.3f |' "$method" "$best_cpu" "$med_cpu" "$x_best" "$x_med" "$best_wall")")
+done
+{
+    echo "# propsonar estimate speed"
+    echo
+    echo "\`scripts/bench-estimate.sh $RUNS\`: whole process (\`propsonar estimate FILE > /dev/null\`: read WAV,"
+    echo "estimate every 2048-sample frame, write CSV) over a ${DURATION_S} s 2-channel 16-bit 44.1 kHz file"
+    echo "(recorded props, snr20), pinned to one core ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)),"
+    echo "release build, $RUNS runs. Target: >= 500x real time."
+    echo
+    echo "| method | best CPU s | median CPU s | x real time (best) | x real time (median) | best wall s |"
+    echo "|---|---|---|---|---|---|"
+    printf '%s\n' "${results[@]}"
+    echo
+    echo "Load average while measuring: $(cut -d' ' -f1-3 /proc/loadavg) on $(nproc) cores."
+} > docs/results/bench-estimate.md
+cat docs/results/bench-estimate.md
