@@ -64,13 +64,17 @@ pub enum Steering {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum Weighting {
-    /// Divide by the trace of the averaged 2x2 CSD (the paper): whitens the tonal propeller lines
-    /// while keeping bins where the echo is coherent stronger than bins of incoherent noise.
-    #[default]
+    /// Divide by the trace of the averaged 2x2 CSD (the paper): whitens the tonal propeller lines,
+    /// but keeps the differential compensation gain, so low bins (where mic noise is amplified
+    /// most) weigh up to max_gain^2 more.
     Trace,
     /// PHAT: unit magnitude per bin (the measured floor of DESIGN.md).
     Phat,
-    /// SCOT: divide by the geometric mean of the two beam powers (a coherence).
+    /// SCOT (default): divide by the geometric mean of the two beam powers, i.e. the coherence of
+    /// the beams. Whitens like the others, cancels the compensation gain, and bins where noise
+    /// swamps the echo keep only the small coherence the average leaves them. Measured best on the
+    /// analytic scenes with 0 to -10 dB mic noise (docs/results/dsp-bench.md).
+    #[default]
     Scot,
 }
 
@@ -128,11 +132,14 @@ pub enum PeakSignal {
 pub enum DirectPath {
     /// Only excluded from the search range (lags below `min_distance_m`), plus the baseline if one
     /// is set.
-    #[default]
     Exclude,
-    /// Also drop the even part of the series: with two mics symmetric about the centre the direct
-    /// path's leakage between the beams has a real cross-spectrum, i.e. an even lag function,
-    /// while the echo sits at positive lags only.
+    /// Default: also drop the even part of the series (tracked extraction). With two mics
+    /// symmetric about the centre, both the direct path's leakage between the beams and the
+    /// independent self-noise of matched mics have a real beam cross-spectrum, i.e. an even lag
+    /// function around zero lag, while the echo sits at positive lags only. Without this, loud
+    /// mic noise makes the zero-lag lobe win with high confidence (measured: a false lock at
+    /// 0.05 m for walls beyond 0.5 m at 0 dB mic noise).
+    #[default]
     RemoveEven,
 }
 
@@ -265,11 +272,11 @@ impl Default for EstimatorConfig {
             wall_direction: [1.0, 0.0, 0.0],
             propeller_direction: [-1.0, 0.0, 0.0],
             max_compensation_gain_db: DEFAULT_MAX_COMPENSATION_GAIN_DB,
-            weighting: Weighting::Trace,
+            weighting: Weighting::Scot,
             spectral_window: SpectralWindow::Tukey,
             band_low_hz: DEFAULT_BAND_LOW_HZ,
             band_high_hz: DEFAULT_BAND_HIGH_HZ,
-            direct_path: DirectPath::Exclude,
+            direct_path: DirectPath::RemoveEven,
             peak_signal: PeakSignal::Auto,
             min_distance_m: DEFAULT_MIN_DISTANCE_M,
             max_distance_m: DEFAULT_MAX_DISTANCE_M,

@@ -3,7 +3,10 @@
 
 use crate::common::scene::{render, SceneSpec, Source};
 use crate::common::SEED;
-use propsonar_dsp::{Estimate, Estimator, EstimatorConfig, Geometry, Method, MicroFft, Steering};
+use propsonar_dsp::{
+    DirectPath, Estimate, Estimator, EstimatorConfig, Geometry, Method, MicroFft, Steering,
+    Weighting,
+};
 
 const N: usize = 2048;
 const FS: f64 = 44_100.0;
@@ -71,7 +74,13 @@ fn free_field_baseline_removes_the_direct_path_pattern() {
     // Delay-and-sum steering barely separates the beams at 15 mm, so the direct path leaves a
     // strong zero-lag pattern; a free-field baseline recorded first removes it.
     let geometry = Geometry::paper_vehicle();
-    let config = EstimatorConfig { steering: Steering::DelayAndSum, ..EstimatorConfig::default() };
+    // (the paper's trace weighting keeps that pattern strongest; SCOT and RemoveEven weaken it)
+    let config = EstimatorConfig {
+        steering: Steering::DelayAndSum,
+        weighting: Weighting::Trace,
+        direct_path: DirectPath::Exclude,
+        ..EstimatorConfig::default()
+    };
     let d = 0.06f32;
     let mut with = Estimator::<MicroFft, N>::new(config.clone(), &geometry).expect("config");
     feed(&mut with, &scene(None, 16, SEED + 20));
@@ -89,4 +98,33 @@ fn free_field_baseline_removes_the_direct_path_pattern() {
     // set_baseline from a series is equivalent for the search (mirrored negative lags)
     with.clear_baseline();
     assert!(!with.has_baseline());
+}
+
+#[test]
+fn loud_mic_noise_gives_no_confident_false_lock() {
+    // Independent white noise at the same power as the propeller signal in each mic: the default
+    // must either find the wall or say it did not; the paper's trace weighting without removing
+    // the even part locks onto the zero-lag lobe (kept as a regression check of that trap).
+    let geometry = Geometry::paper_vehicle();
+    for (i, d) in [0.3f64, 1.0].into_iter().enumerate() {
+        let mut spec = SceneSpec::broadband(geometry.clone(), FS, d, N * 16, SEED + 30 + i as u64);
+        spec.sensor_noise_db = 0.0;
+        let mics = render(&spec);
+        let mut est =
+            Estimator::<MicroFft, N>::new(EstimatorConfig::default(), &geometry).expect("config");
+        let e = *feed(&mut est, &mics).last().expect("frames");
+        println!("0 dB mic noise d={d}: {e:?}");
+        assert!(!e.detected || (e.distance_m - d as f32).abs() < 0.005, "d={d}: {e:?}");
+        assert!((e.distance_m - d as f32).abs() < 0.005, "d={d}: {e:?}");
+        if d > 0.5 {
+            let paper_like = EstimatorConfig {
+                weighting: Weighting::Trace,
+                direct_path: DirectPath::Exclude,
+                ..EstimatorConfig::default()
+            };
+            let mut est = Estimator::<MicroFft, N>::new(paper_like, &geometry).expect("config");
+            let e = *feed(&mut est, &mics).last().expect("frames");
+            assert!(e.distance_m < 0.2, "trace/exclude no longer falls into the trap: {e:?}");
+        }
+    }
 }
