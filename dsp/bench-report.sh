@@ -47,6 +47,7 @@ cargo bench -p propsonar-dsp --bench frame_step 2>/dev/null >"$tmp"
     echo "The scenes of the test suite: paper vehicle (4 off-axis props), exact image source of a rigid"
     echo "wall, fractional delays, independent sensor noise; last estimate after 16 frames. \`paper\`"
     echo "reads the lag as 2d/c and so is short by the off-axis bias plus up to a lag bin (3.9 mm)."
+    echo "Mic noise: independent white noise per mic, power relative to the mean mic signal power."
     cargo run -q -p propsonar-dsp --example analytic_accuracy
 } >"$out.new"
 mv "$out.new" "$out"

@@ -1,5 +1,6 @@
-//! Accuracy of every method x extraction (and a few pipeline options) on the analytic two-mic
-//! scenes of the test suite (broadband and tonal sources, exact image source, off-axis props), as
+//! Accuracy of every method x extraction (and the pipeline options) on the analytic two-mic scenes
+//! of the test suite (broadband and tonal sources, exact image source, off-axis props, quiet and
+//! loud independent mic noise), as
 //! a markdown table for docs/results/dsp-bench.md:
 //! `cargo run -p propsonar-dsp --example analytic_accuracy`.
 
@@ -7,8 +8,8 @@
 mod scene;
 
 use propsonar_dsp::{
-    Estimator, EstimatorConfig, Extraction, Geometry, Method, MicroFft, SpectralWindow, Steering,
-    Weighting,
+    DirectPath, Estimator, EstimatorConfig, Extraction, Geometry, Method, MicroFft, SpectralWindow,
+    Steering, Weighting,
 };
 use scene::{render, SceneSpec, Source};
 
@@ -19,13 +20,17 @@ const FS: f64 = 44_100.0;
 /// The test suite's seed.
 const SEED: u64 = 0x5EED_2026;
 
-fn error_mm(config: &EstimatorConfig, source: Source, d: f64, seed: u64) -> (f32, bool) {
+fn error_mm(
+    config: &EstimatorConfig,
+    source: Source,
+    noise_db: f64,
+    d: f64,
+    seed: u64,
+) -> (f32, bool) {
     let geometry = Geometry::paper_vehicle();
     let mut spec = SceneSpec::broadband(geometry.clone(), FS, d, N * FRAMES, seed);
     spec.source = source;
-    if matches!(source, Source::Tonal { .. }) {
-        spec.sensor_noise_db = -40.0;
-    }
+    spec.sensor_noise_db = noise_db;
     let mics = render(&spec);
     let Ok(mut est) = Estimator::<MicroFft, N>::new(config.clone(), &geometry) else {
         return (f32::NAN, false);
@@ -57,16 +62,37 @@ fn main() {
         ),
         ("beam tracked, PHAT", EstimatorConfig { weighting: Weighting::Phat, ..base.clone() }),
         (
+            "beam tracked, trace (paper)",
+            EstimatorConfig { weighting: Weighting::Trace, ..base.clone() },
+        ),
+        (
+            "beam tracked, SCOT, even part kept",
+            EstimatorConfig { direct_path: DirectPath::Exclude, ..base.clone() },
+        ),
+        (
+            "beam tracked, trace, even part kept",
+            EstimatorConfig {
+                weighting: Weighting::Trace,
+                direct_path: DirectPath::Exclude,
+                ..base.clone()
+            },
+        ),
+        (
             "beam tracked, Hann band",
             EstimatorConfig { spectral_window: SpectralWindow::Hann, ..base.clone() },
         ),
     ];
-    for (title, source) in [
-        ("broadband sources, -30 dB sensor noise", Source::Broadband { top_hz: 0.45 * FS }),
+    let broadband = Source::Broadband { top_hz: 0.45 * FS };
+    let tonal = Source::Tonal { fundamental_hz: 317.0, floor_db: -20.0 };
+    for (title, source, noise_db) in [
+        ("broadband sources, -30 dB mic noise", broadband, -30.0),
+        ("broadband sources, 0 dB mic noise", broadband, 0.0),
         (
-            "tonal sources (317 Hz shaft harmonics, 99 % of the energy), -40 dB sensor noise",
-            Source::Tonal { fundamental_hz: 317.0, floor_db: -20.0 },
+            "tonal sources (317 Hz shaft harmonics, 99 % of the energy), -40 dB mic noise",
+            tonal,
+            -40.0,
         ),
+        ("tonal sources, -10 dB mic noise", tonal, -10.0),
     ] {
         println!(
             "\nError in mm after {FRAMES} frames of {N} at {FS} Hz, {title} (* = not detected):\n"
@@ -79,7 +105,7 @@ fn main() {
         for (name, config) in &rows {
             print!("| {name} |");
             for (i, d) in DISTANCES_M.into_iter().enumerate() {
-                let (err, detected) = error_mm(config, source, d, SEED + i as u64);
+                let (err, detected) = error_mm(config, source, noise_db, d, SEED + i as u64);
                 print!(" {err:+.1}{} |", if detected { "" } else { "*" });
             }
             println!();
