@@ -554,11 +554,15 @@ impl<'e> App<'e> {
         let Some(i) = m.param_id.to_str().ok().and_then(Params::index_of) else { return };
         let Some(def) = Params::def(i) else { return };
         let old = self.params.clone();
-        let wanted = def.decode_set(m.param_value);
-        if let Some(Ok(Applies::Estimator)) = wanted.map(|v| self.params.set(i, v)) {
-            if !self.rebuild_estimator() {
-                self.params = old.clone();
-            }
+        let keep = match def.decode_set(m.param_value).map(|v| self.params.set(i, v)) {
+            Some(Ok(Applies::Estimator)) => self.rebuild_estimator(),
+            // A frame length or method for the next boot must give an estimator then (e.g. no
+            // 4096-sample frames: the firmware's estimator holds 2048).
+            Some(Ok(Applies::Reboot)) => estimator_fits(&self.params, self.board.sample_rate_hz),
+            _ => true,
+        };
+        if !keep {
+            self.params = old.clone();
         }
         if self.params != old {
             self.mark_dirty();
@@ -647,14 +651,16 @@ impl<'e> App<'e> {
         }
     }
 
+    /// Ends a calibration. A failed one leaves no calibration in use, and none stored (the
+    /// previous one was replaced by the request), so a reboot does not bring an old one back.
     fn finish_calibration(&mut self, ok: bool) {
         let state = if ok { cal_state::DONE } else { cal_state::FAILED };
         let _ = self.params.set_internal(idx::CAL_STATE, state);
-        if ok {
-            self.mark_dirty();
-        } else {
+        if !ok {
             self.baseline_len = 0;
+            self.estimator.clear_baseline();
         }
+        self.mark_dirty();
         if let Some(to) = self.calibration_requester.take() {
             let result =
                 if ok { MavResult::MAV_RESULT_ACCEPTED } else { MavResult::MAV_RESULT_FAILED };

@@ -2,11 +2,12 @@
 //! length-checked and CRC-32 protected, so blank, torn or foreign flash contents are rejected and
 //! the defaults used. The board decides where the bytes live (src/board/flash.rs).
 
-/// Bytes reserved for the record (four 4 KiB NOR sectors): room for the parameters and a
-/// calibration series of up to MAX_CALIBRATION_LEN f32 values.
-pub const STORE_CAPACITY: usize = 16 * 1024;
-/// Longest calibration series that fits next to the parameters.
-pub const MAX_CALIBRATION_LEN: usize = 3840;
+/// Bytes reserved for the record (two 4 KiB NOR sectors): room for the parameters (49 x 20 B)
+/// and a calibration series of up to MAX_CALIBRATION_LEN f32 values.
+pub const STORE_CAPACITY: usize = 8 * 1024;
+/// Longest calibration series that fits next to the parameters (the firmware's is 1024: half a
+/// 2048-sample frame).
+pub const MAX_CALIBRATION_LEN: usize = 1536;
 
 const MAGIC: [u8; 4] = *b"PSNR";
 const VERSION: u16 = 1;

@@ -61,8 +61,9 @@ impl Board {
     /// Takes the peripherals (once) and configures everything; audio starts with `audio.start()`.
     pub fn take() -> Self {
         static mut USB_BUS: Option<UsbBusAllocator<bsp::usbd::BusAdapter>> = None;
-        let board::Resources { pins, mut gpio2, gpt1, lpuart6, usb, mut dma, sai1, iomuxc_gpr, .. } =
-            board::t40(board::instances());
+        let board::Resources {
+            pins, mut gpio2, gpt1, lpuart6, usb, mut dma, sai1, iomuxc_gpr, ..
+        } = board::t40(board::instances());
         let Some(core) = cortex_m::Peripherals::take() else {
             panic!("core peripherals taken twice");
         };

@@ -151,6 +151,20 @@ fn calibration_in_silence_fails() {
 }
 
 #[test]
+fn a_failed_recalibration_drops_the_old_one_for_good() {
+    let mut b = Bench::new();
+    b.send(Port::Telem, &command(MavCmd::MAV_CMD_PREFLIGHT_CALIBRATION, CAL, SENSOR.1));
+    b.play(&mut Scene::render(3.6, None, 0.02, 46));
+    assert!(b.app.has_calibration());
+    b.send(Port::Telem, &command(MavCmd::MAV_CMD_PREFLIGHT_CALIBRATION, CAL, SENSOR.1));
+    b.play(&mut Scene::silence(0.5));
+    assert!(!b.app.has_calibration());
+    b.idle(600.0);
+    let image = b.app.take_persist_request().expect("record").to_vec();
+    assert!(!Bench::with_stored(&image).app.has_calibration());
+}
+
+#[test]
 fn refusals_unsupported_denied_and_silent() {
     let mut b = Bench::new();
     b.send(Port::Telem, &command(MavCmd::MAV_CMD_NAV_TAKEOFF, [0.0; 7], SENSOR.1));

@@ -188,3 +188,21 @@ fn a_corrupt_or_blank_record_means_defaults() {
         assert_eq!(values(&mut r, Port::Telem)[0].1, 2.0);
     }
 }
+
+#[test]
+fn frame_length_is_checked_now_and_applied_after_a_reboot() {
+    let mut b = Bench::new();
+    b.send(Port::Telem, &set("PSN_FRAME_LEN", 4096.0)); // in the table's range, above the firmware's 2048
+    b.send(Port::Telem, &set("PSN_FRAME_LEN", 1000.0)); // not a power of two
+    b.send(Port::Telem, &set("PSN_FRAME_LEN", 1024.0));
+    let echo: Vec<f32> = values(&mut b, Port::Telem).iter().map(|g| g.1).collect();
+    assert_eq!(echo, [2048.0, 2048.0, 1024.0]);
+    assert_eq!(b.app.estimator().config().frame_len, 2048, "applies after a reboot");
+    b.idle(600.0);
+    let image = b.app.take_persist_request().expect("record").to_vec();
+    let mut after = Bench::with_stored(&image);
+    assert_eq!(after.app.estimator().config().frame_len, 1024);
+    after.play(&mut Scene::render(1.0, Some(1.0), 0.02, 33));
+    let st = only!(after.take(Port::Telem), PROPSONAR_STATUS);
+    assert_eq!(st.last().expect("status").1.frame_len, 1024);
+}
