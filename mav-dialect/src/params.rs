@@ -225,8 +225,9 @@ pub const CAL_STATE: ParamDef = ParamDef {
 };
 
 /// Propeller positions, FRD body frame relative to the array centre, m: PSN_PRPn_{X,Y,Z} for
-/// n = 1..=8. Defaults are DESIGN.md's paper vehicle for 1..=4 (rear pair at x = -0.3575 m,
-/// y = -/+0.16 m; front pair mirrored at x = +0.3575 m) and 0 for 5..=8.
+/// n = 1..=8. Defaults are the paper vehicle of `propsonar_dsp::Geometry::paper_vehicle()` for
+/// 1..=4 (front pair at x = -0.3575 m, rear pair at x = -0.6775 m, y = -/+0.16 m: all four are
+/// behind the array, on a square frame) and 0 for 5..=8.
 pub const PROP_POSITIONS: [[ParamDef; 3]; 8] = {
     const fn p(name: &'static str, default: f32) -> ParamDef {
         real(name, default, -5.0, 5.0, "m", "Propeller position (FRD)")
@@ -234,8 +235,8 @@ pub const PROP_POSITIONS: [[ParamDef; 3]; 8] = {
     [
         [p("PSN_PRP1_X", -0.3575), p("PSN_PRP1_Y", -0.16), p("PSN_PRP1_Z", 0.0)],
         [p("PSN_PRP2_X", -0.3575), p("PSN_PRP2_Y", 0.16), p("PSN_PRP2_Z", 0.0)],
-        [p("PSN_PRP3_X", 0.3575), p("PSN_PRP3_Y", -0.16), p("PSN_PRP3_Z", 0.0)],
-        [p("PSN_PRP4_X", 0.3575), p("PSN_PRP4_Y", 0.16), p("PSN_PRP4_Z", 0.0)],
+        [p("PSN_PRP3_X", -0.6775), p("PSN_PRP3_Y", -0.16), p("PSN_PRP3_Z", 0.0)],
+        [p("PSN_PRP4_X", -0.6775), p("PSN_PRP4_Y", 0.16), p("PSN_PRP4_Z", 0.0)],
         [p("PSN_PRP5_X", 0.0), p("PSN_PRP5_Y", 0.0), p("PSN_PRP5_Z", 0.0)],
         [p("PSN_PRP6_X", 0.0), p("PSN_PRP6_Y", 0.0), p("PSN_PRP6_Z", 0.0)],
         [p("PSN_PRP7_X", 0.0), p("PSN_PRP7_Y", 0.0), p("PSN_PRP7_Z", 0.0)],
