@@ -259,6 +259,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         let seeds = if args.quick { 1 } else { 5 };
         let mut table = String::from("| props / condition | config | settle median (s) | settle worst (s) |\n|---|---|---|---|\n");
         let mut csv = String::from("source,condition,config,seed,settle_s\n");
+        let mut figures = String::new();
         for (src, cond) in [("recorded", "snr20"), ("recorded", "hard")] {
             let runs = run_step(src, cond, &method_configs, seeds, threads).map_err(rt)?;
             for r in &runs {
@@ -291,13 +292,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
             );
             draw_step_figure(&out.join(&name), &runs, STEP_AT_S, STEP_FROM_M, STEP_TO_M, &title)
                 .map_err(rt)?;
-            let _ = writeln!(md, "![{name}]({name})\n");
+            figures += &format!("![{name}]({name})\n\n");
         }
         write(&out, "eval-step.csv", &csv)?;
         let _ = writeln!(
             md,
             "## Step response\n\nWall jumps from {STEP_FROM_M} m to {STEP_TO_M} m at {STEP_AT_S} s; settle = time from the \
-             step until every later estimate is within 20 mm of {STEP_TO_M} m ({seeds} seeds). Target: <= {TARGET_STEP_S} s.\n\n{table}"
+             step until every later estimate is within 20 mm of {STEP_TO_M} m ({seeds} seeds). Target: <= {TARGET_STEP_S} s.\n\n{table}\n{figures}"
         );
     }
 

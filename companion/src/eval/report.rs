@@ -178,8 +178,9 @@ pub fn draw_step_figure(
             let t_end = run.and_then(|r| r.trace.last()).map_or(at_s * 2.0, |p| p.0);
             Panel {
                 title: format!(
-                    "{cfg}: settles in {}",
-                    run.and_then(|r| r.settle_s).map_or("never".into(), |s| format!("{s:.2} s"))
+                    "{cfg}: {}",
+                    run.and_then(|r| r.settle_s)
+                        .map_or("does not settle".into(), |s| format!("settles in {s:.2} s"))
                 ),
                 x_desc: "time (s)".into(),
                 y_desc: "distance (m)".into(),
