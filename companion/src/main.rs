@@ -24,6 +24,12 @@ enum Command {
     Simulate(propsonar::cli::simulate::Args),
     /// Run the accuracy evaluation on simulated scenes (report, CSV and plots).
     Eval(propsonar::cli::eval::Args),
+    /// Closed-loop wall hold in SITL: the paper's square and sine tests, report + plots, no hardware.
+    Demo(propsonar::cli::demo::Args),
+    /// Fly a scripted wall-hold mission (TOML) against a real or mock autopilot; CSV log + metrics.
+    Mission(propsonar::cli::mission::Args),
+    /// Mock autopilot (ArduPilot/PX4-like) with simulated vehicle and sensors, or the sensor alone.
+    Sitl(propsonar::cli::sitl::Args),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
@@ -32,6 +38,9 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Estimate(args) => propsonar::cli::estimate::run(args),
         Command::Simulate(args) => propsonar::cli::simulate::run(args),
         Command::Eval(args) => propsonar::cli::eval::run(args),
+        Command::Demo(args) => propsonar::cli::demo::run(args),
+        Command::Mission(args) => propsonar::cli::mission::run(args),
+        Command::Sitl(args) => propsonar::cli::sitl::run(args),
     }
 }
 

@@ -3,10 +3,13 @@
 //! Contract (DESIGN.md): exit 0 on success, 2 on bad usage or bad input with a one-line error naming
 //! the problem, 1 on a runtime failure.
 
+pub mod demo;
 pub mod estimate;
 pub mod eval;
+pub mod mission;
 pub mod run;
 pub mod simulate;
+pub mod sitl;
 
 use std::process::ExitCode;
 

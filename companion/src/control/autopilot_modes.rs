@@ -118,9 +118,7 @@ pub fn set_mode_params(flavour: Flavour, custom_mode: u32) -> (f32, f32) {
 pub fn custom_mode_from_params(flavour: Flavour, param2: f32, param3: f32) -> Option<u32> {
     let as_u8 = |x: f32| (x.is_finite() && (0.0..=255.0).contains(&x)).then_some(x as u8);
     match flavour {
-        Flavour::ArduPilot => {
-            (0.0..1e6).contains(&param2).then_some(param2 as u32)
-        }
+        Flavour::ArduPilot => (0.0..1e6).contains(&param2).then_some(param2 as u32),
         Flavour::Px4 => Some(px4_custom_mode(as_u8(param2)?, as_u8(param3)?)),
     }
 }

@@ -143,3 +143,23 @@ impl CompanionCore {
         self.session.poll_transmit()
     }
 }
+
+impl crate::sitl::realtime::Component for CompanionCore {
+    fn handle_message(&mut self, now_s: f64, header: &MavHeader, message: &MavMessage) {
+        CompanionCore::handle_message(self, now_s, header, message);
+    }
+
+    fn tick(&mut self, now_s: f64) {
+        CompanionCore::tick(self, now_s, None);
+    }
+
+    fn poll_transmit(&mut self) -> Option<((u8, u8), MavMessage)> {
+        let c = self.session.config();
+        let id = (c.system_id, c.component_id);
+        self.session.poll_transmit().map(|m| (id, m))
+    }
+
+    fn done(&self) -> bool {
+        self.released
+    }
+}

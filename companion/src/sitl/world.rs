@@ -62,6 +62,8 @@ pub struct WorldConfig {
     pub wall_north_m: f64,
     pub faults: FaultPlan,
     pub seed: u64,
+    /// Keep this many lag bins of every acoustic delay series for the heatmap (0: none).
+    pub keep_delay_bins: usize,
 }
 
 /// What a run produced.
@@ -202,15 +204,19 @@ pub fn run_world(
             if now + 1e-9 < slot.next_due_s {
                 continue;
             }
+            // frames keep their own pace (a sensor's sample clock), whatever the world step
             let t0 = slot.frame_start_s;
-            slot.frame_start_s = now;
-            slot.next_due_s = now + slot.sensor.period_s();
+            slot.frame_start_s = slot.next_due_s;
+            slot.next_due_s += slot.sensor.period_s();
             let speed = autopilot.vehicle().speed_m_s();
             let reading = slot.sensor.measure(t0, now, &|t| track.at(t), speed);
-            if let Some(series) = slot.sensor.delay_series() {
+            if config.keep_delay_bins > 0 {
                 let mt = companion.runner().mission_time_s(now);
                 if mt >= 0.0 && mt.is_finite() {
-                    delay_series.push((mt, d, series));
+                    if let Some(mut series) = slot.sensor.delay_series() {
+                        series.truncate(config.keep_delay_bins);
+                        delay_series.push((mt, d, series));
+                    }
                 }
             }
             let Some(mut reading) = reading else { continue };
@@ -295,6 +301,7 @@ mod tests {
             wall_north_m: 3.0,
             faults: FaultPlan::default(),
             seed: 11,
+            keep_delay_bins: 0,
         }
     }
 

@@ -1,0 +1,157 @@
+//! `propsonar sitl`: the mock autopilot (ArduPilot-like or PX4-like) with its simulated vehicle,
+//! rangefinder and acoustic sensor, on links, in real time (QGroundControl or MAVProxy can watch);
+//! or with `--sensor-only` the simulated sensor alone, following a real autopilot.
+
+use std::time::Duration;
+
+use propsonar_dsp::Method;
+
+use super::{CliError, InputContext};
+use crate::control::autopilot_modes::Flavour;
+use crate::link::{self, LinkConfig, LinkSpec};
+use crate::router::{Router, RouterOptions, ServiceOptions};
+use crate::sitl::acoustic_sensor::{AcousticNoise, AcousticSensor};
+use crate::sitl::mock_autopilot::MockAutopilot;
+use crate::sitl::nodes::{SensorOnlyNode, SensorSlot, SitlNode};
+use crate::sitl::realtime::{drive, Component};
+use crate::sitl::sensor::{RangefinderSensor, WallSensor};
+use crate::sitl::vehicle::{Vehicle, VehicleParams};
+use crate::sitl::world::{ACOUSTIC_COMPONENT_ID, RANGEFINDER_COMPONENT_ID};
+
+/// Simulation tick (s): 5 ms keeps sensor frames (46 ms) and streams (50 ms) on time.
+const TICK: Duration = Duration::from_millis(5);
+
+/// Which acoustic method the simulated sensor runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SensorMethod {
+    Beam,
+    Channel,
+    /// No acoustic sensor (rangefinder only).
+    None,
+}
+
+/// Mock autopilot + simulated vehicle and sensors.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Links to serve (e.g. udp-server:127.0.0.1:14560 for a companion, udp-client:127.0.0.1:14550 for QGroundControl). Repeatable.
+    #[arg(long = "link", required = true)]
+    pub links: Vec<String>,
+    /// Autopilot behaviour: ardupilot or px4.
+    #[arg(long, default_value = "ardupilot")]
+    pub autopilot: Flavour,
+    /// Acoustic sensor method.
+    #[arg(long, value_enum, default_value = "beam")]
+    pub method: SensorMethod,
+    /// The wall is this far north of the local origin (m).
+    #[arg(long, default_value_t = 3.0)]
+    pub wall_north: f64,
+    /// The vehicle starts this far from the wall (m).
+    #[arg(long, default_value_t = 0.2)]
+    pub start_distance: f64,
+    /// Simulate only the sensor, following a real autopilot's LOCAL_POSITION_NED and ATTITUDE.
+    #[arg(long)]
+    pub sensor_only: bool,
+    /// Also send the optical rangefinder's DISTANCE_SENSOR (type LASER).
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    pub rangefinder: bool,
+    /// System id of the mock autopilot.
+    #[arg(long, default_value_t = 1)]
+    pub sysid: u8,
+    /// Noise seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Stop after this many seconds (default: run until Ctrl-C).
+    #[arg(long)]
+    pub duration: Option<f64>,
+}
+
+fn sensors(args: &Args) -> Result<Vec<SensorSlot>, CliError> {
+    let mut out = Vec::new();
+    if args.rangefinder {
+        out.push(SensorSlot::new(
+            Box::new(RangefinderSensor::new(args.seed ^ 0x0a5e_7000)),
+            RANGEFINDER_COMPONENT_ID,
+        ));
+    }
+    let method = match args.method {
+        SensorMethod::Beam => Some(Method::Beam),
+        SensorMethod::Channel => Some(Method::Channel),
+        SensorMethod::None => None,
+    };
+    if let Some(m) = method {
+        let sensor: Box<dyn WallSensor> = Box::new(
+            AcousticSensor::new(m, &AcousticNoise::default(), args.seed)
+                .map_err(|e| CliError::Runtime(e.into()))?,
+        );
+        out.push(SensorSlot::new(sensor, ACOUSTIC_COMPONENT_ID));
+    }
+    Ok(out)
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    if !(args.wall_north.is_finite()
+        && args.start_distance.is_finite()
+        && args.start_distance > 0.0)
+    {
+        return Err(CliError::input(
+            "--wall-north and --start-distance must be finite, --start-distance > 0",
+        ));
+    }
+    if args.duration.is_some_and(|d| !(d.is_finite() && d > 0.0)) {
+        return Err(CliError::input("--duration must be a positive number of seconds"));
+    }
+    let specs: Vec<LinkSpec> = args
+        .links
+        .iter()
+        .map(|s| s.parse::<LinkSpec>())
+        .collect::<Result<_, _>>()
+        .input_context("--link")?;
+    let slots = sensors(&args)?;
+    let mut component: Box<dyn Component> = if args.sensor_only {
+        Box::new(SensorOnlyNode::new(slots, args.wall_north))
+    } else {
+        let north = args.wall_north - args.start_distance;
+        let vehicle = Vehicle::new(
+            VehicleParams::default(),
+            [north, 0.0, -1.5],
+            0.0,
+            args.seed ^ 0x5eed_0001,
+        );
+        Box::new(SitlNode::new(
+            MockAutopilot::new(args.autopilot, args.sysid, vehicle),
+            slots,
+            args.wall_north,
+            args.sysid,
+        ))
+    };
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| CliError::Runtime(e.into()))?;
+    runtime.block_on(async {
+        let router = Router::spawn(ServiceOptions {
+            routing: RouterOptions::default(),
+            status_interval: Duration::ZERO,
+            tlog: None,
+        });
+        for spec in specs {
+            link::start(LinkConfig::new(spec), router.handle())
+                .await
+                .map_err(|e| CliError::Input(e.into()))?;
+        }
+        let mut internal =
+            router.add_internal_link("sitl").await.map_err(|e| CliError::Runtime(e.into()))?;
+        tracing::info!(autopilot = %args.autopilot, sensor_only = args.sensor_only, "sitl running");
+        let end = drive(
+            component.as_mut(),
+            &mut internal,
+            TICK,
+            args.duration.map(Duration::from_secs_f64),
+        )
+        .await;
+        tracing::info!(?end, "sitl stopped");
+        router.shutdown().await;
+        Ok(())
+    })
+}
