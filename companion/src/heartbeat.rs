@@ -80,6 +80,8 @@ impl HeartbeatSource {
 pub async fn run(mut link: InternalLink, config: HeartbeatConfig, period: Duration) {
     let mut source = HeartbeatSource::new(config.system_id, config.component_id);
     let mut ticks = tokio::time::interval(period);
+    // A late tick (a loaded machine) must not be followed by a burst: never faster than the rate.
+    ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {
         tokio::select! {
             _ = ticks.tick() => {
