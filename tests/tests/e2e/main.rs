@@ -2,3 +2,4 @@
 
 mod router_internal;
 mod router_udp;
+mod wall_hold_udp;
