@@ -94,8 +94,8 @@ pub fn read_wav(path: impl AsRef<Path>) -> Result<Wav, WavError> {
     let reader = open_reader(path)?;
     let spec = reader.spec();
     let n_ch = usize::from(spec.channels.max(1));
-    if let Some(fast) = read_pcm_fast(reader, path)? {
-        return Ok(Wav { sample_rate_hz: spec.sample_rate, channels: deinterleave(&fast, n_ch) });
+    if let Some(channels) = read_pcm_fast(reader, path)? {
+        return Ok(Wav { sample_rate_hz: spec.sample_rate, channels });
     }
     // Other encodings (8/32-bit int, odd sizes) through hound's generic sample iterator.
     let reader = open_reader(path)?;
@@ -139,7 +139,7 @@ fn deinterleave(interleaved: &[f32], n_ch: usize) -> Vec<Vec<f32>> {
 
 /// 16-bit PCM and 32-bit float decoded straight from the data chunk's bytes (hound has parsed
 /// the header and stops at the data), several times faster than per-sample decoding.
-fn read_pcm_fast(reader: FileReader, path: &Path) -> Result<Option<Vec<f32>>, WavError> {
+fn read_pcm_fast(reader: FileReader, path: &Path) -> Result<Option<Vec<Vec<f32>>>, WavError> {
     use std::io::Read;
     let spec = reader.spec();
     let width = match (spec.sample_format, spec.bits_per_sample) {
@@ -147,20 +147,26 @@ fn read_pcm_fast(reader: FileReader, path: &Path) -> Result<Option<Vec<f32>>, Wa
         (hound::SampleFormat::Float, 32) => 4,
         _ => return Ok(None),
     };
+    let n_ch = usize::from(spec.channels.max(1));
     let samples = reader.len() as usize;
     let mut bytes = vec![0u8; samples * width];
     reader.into_inner().read_exact(&mut bytes).map_err(|e| WavError::Format {
         path: path.to_path_buf(),
         source: hound::Error::IoError(e),
     })?;
-    let out = match width {
-        2 => bytes
-            .chunks_exact(2)
-            .map(|b| f32::from(i16::from_le_bytes([b[0], b[1]])) / 32768.0)
-            .collect(),
-        _ => bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect(),
-    };
-    Ok(Some(out))
+    // Decode and deinterleave in one pass, channel by channel (sequential writes).
+    let frame = n_ch * width;
+    let channels = (0..n_ch)
+        .map(|c| {
+            let at = bytes.chunks_exact(frame).map(|f| &f[c * width..(c + 1) * width]);
+            if width == 2 {
+                at.map(|b| f32::from(i16::from_le_bytes([b[0], b[1]])) / 32768.0).collect()
+            } else {
+                at.map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect()
+            }
+        })
+        .collect();
+    Ok(Some(channels))
 }
 
 /// Writes deinterleaved channels (all the same length, at least one) as a WAV file.
