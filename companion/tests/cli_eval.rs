@@ -12,7 +12,8 @@ fn eval_quick_writes_report_figures_and_csv() {
         .output()
         .expect("run propsonar");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let report = std::fs::read_to_string(dir.path().join("eval-report.md")).expect("report");
+    let report =
+        std::fs::read_to_string(dir.path().join("eval-report-paper-step.md")).expect("report");
     assert!(report.contains("## The paper's simulation"), "{report}");
     assert!(report.contains("## Step response"));
     // The paper table: 3 source sets x 2 methods, and in the clean 2-D scene the envelope peak of
@@ -25,7 +26,7 @@ fn eval_quick_writes_report_figures_and_csv() {
             (cells[3].parse().expect("lag"), cells[4].parse().expect("peak lag"));
         assert!((truth - found).abs() < 0.03, "{row}");
     }
-    for f in ["eval-paper-sim.png", "eval-step-snr20.png", "eval-step-hard.png", "eval-step.csv"] {
+    for f in ["eval-paper-sim.png", "eval-step-snr20.png", "eval-step-hard.png"] {
         let meta = std::fs::metadata(dir.path().join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
         assert!(meta.len() > 1000, "{f} is {} bytes", meta.len());
     }

@@ -67,6 +67,9 @@ pub struct Args {
     /// Worker threads.
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
+    /// Conditions of the ramp heatmaps (default: snr20 and hard; hard only with --quick).
+    #[arg(long, value_delimiter = ',')]
+    pub heatmap_conditions: Vec<String>,
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> Result<(), CliError> {
@@ -360,13 +363,18 @@ pub fn run(args: Args) -> Result<(), CliError> {
 
     if want(Section::Heatmap) {
         eprintln!("eval: heatmaps");
-        let conds: &[&str] = if args.quick { &["hard"] } else { &["snr20", "hard"] };
+        let default: &[&str] = if args.quick { &["hard"] } else { &["snr20", "hard"] };
+        let conds: Vec<&str> = if args.heatmap_conditions.is_empty() {
+            default.to_vec()
+        } else {
+            args.heatmap_conditions.iter().map(String::as_str).collect()
+        };
         let _ = writeln!(
             md,
             "## Delay-time heatmaps\n\nRecorded props, wall ramping {RAMP_FROM_M} -> {RAMP_TO_M} m at 0.1 m/s; colour = \
              |delay series| normalised per frame above the minimum lag; red = true echo lag; white = estimates.\n"
         );
-        for c in conds {
+        for c in &conds {
             let configs: Vec<(String, EstimatorConfig)> =
                 method_configs.iter().filter(|(l, _)| l.ends_with("tracked")).cloned().collect();
             for name in ramp_heatmaps(&out, "recorded", c, &configs).map_err(rt)? {
@@ -381,10 +389,18 @@ pub fn run(args: Args) -> Result<(), CliError> {
         started.elapsed().as_secs_f64()
     );
     let _ = all_reaches;
-    write(&out, "eval-report.md", &md)?;
+    // A partial run must not overwrite the full report.
+    let report = if args.only.is_empty() {
+        "eval-report.md".to_string()
+    } else {
+        let names: Vec<String> =
+            args.only.iter().map(|s| format!("{s:?}").to_lowercase()).collect();
+        format!("eval-report-{}.md", names.join("-"))
+    };
+    write(&out, &report, &md)?;
     eprintln!(
         "eval: wrote {} ({:.0} s)",
-        out.join("eval-report.md").display(),
+        out.join(&report).display(),
         started.elapsed().as_secs_f64()
     );
     Ok(())
