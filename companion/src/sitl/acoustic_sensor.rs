@@ -68,6 +68,10 @@ pub fn paper_scene(noise: &AcousticNoise) -> Scene {
     let sound = if Path::new(&recorded).exists() {
         PropellerSound::Recorded
     } else {
+        tracing::warn!(
+            missing = %recorded.display(),
+            "propeller recordings not found (set PROPSONAR_DATA_DIR); using synthetic propellers"
+        );
         PropellerSound::Synthetic(Default::default())
     };
     let mut scene = Scene::paper_vehicle(&sound)
