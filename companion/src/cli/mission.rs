@@ -7,10 +7,9 @@ use std::time::Duration;
 use super::{CliError, InputContext};
 use crate::control::autopilot_session::SessionConfig;
 use crate::control::{ControlLaw, ControllerConfig, OutputKind};
-use crate::link::{self, LinkConfig, LinkSpec};
+use crate::link::LinkSpec;
 use crate::mission::companion::{CompanionCore, Feedback};
 use crate::mission::{write_csv, Mission, RunnerState};
-use crate::router::{Router, RouterOptions, ServiceOptions};
 use crate::sitl::realtime::drive;
 
 /// Control tick period (s): 20 Hz, above PX4's 10 Hz streaming need.
@@ -75,18 +74,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .build()
         .map_err(|e| CliError::Runtime(e.into()))?;
     let end = runtime.block_on(async {
-        let router = Router::spawn(ServiceOptions {
-            routing: RouterOptions::default(),
-            status_interval: Duration::ZERO,
-            tlog: None,
-        });
-        for spec in specs {
-            link::start(LinkConfig::new(spec), router.handle())
-                .await
-                .map_err(|e| CliError::Input(e.into()))?;
-        }
-        let mut internal =
-            router.add_internal_link("mission").await.map_err(|e| CliError::Runtime(e.into()))?;
+        let (router, mut internal) = super::router_with_internal_link(specs, "mission").await?;
         let deadline = Duration::from_secs_f64(mission.duration_s() + ENGAGE_MARGIN_S);
         let end = drive(&mut core, &mut internal, TICK, Some(deadline)).await;
         // let the hand-back command go out

@@ -56,3 +56,25 @@ impl From<anyhow::Error> for CliError {
         CliError::Runtime(e)
     }
 }
+
+/// Starts a router over `specs` (no status line, no tlog) and attaches one internal link named
+/// `name`: the start-up shared by `propsonar mission` and `propsonar sitl`. A link that cannot
+/// start is bad input (exit 2).
+pub(crate) async fn router_with_internal_link(
+    specs: Vec<crate::link::LinkSpec>,
+    name: &str,
+) -> Result<(crate::router::Router, crate::router::InternalLink), CliError> {
+    use crate::router::{Router, RouterOptions, ServiceOptions};
+    let router = Router::spawn(ServiceOptions {
+        routing: RouterOptions::default(),
+        status_interval: std::time::Duration::ZERO,
+        tlog: None,
+    });
+    for spec in specs {
+        crate::link::start(crate::link::LinkConfig::new(spec), router.handle())
+            .await
+            .map_err(|e| CliError::Input(e.into()))?;
+    }
+    let internal = router.add_internal_link(name).await.map_err(|e| CliError::Runtime(e.into()))?;
+    Ok((router, internal))
+}

@@ -8,8 +8,7 @@ use propsonar_dsp::Method;
 
 use super::{CliError, InputContext};
 use crate::control::autopilot_modes::Flavour;
-use crate::link::{self, LinkConfig, LinkSpec};
-use crate::router::{Router, RouterOptions, ServiceOptions};
+use crate::link::LinkSpec;
 use crate::sitl::acoustic_sensor::{AcousticNoise, AcousticSensor};
 use crate::sitl::mock_autopilot::MockAutopilot;
 use crate::sitl::nodes::{SensorOnlyNode, SensorSlot, SitlNode};
@@ -130,18 +129,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .build()
         .map_err(|e| CliError::Runtime(e.into()))?;
     runtime.block_on(async {
-        let router = Router::spawn(ServiceOptions {
-            routing: RouterOptions::default(),
-            status_interval: Duration::ZERO,
-            tlog: None,
-        });
-        for spec in specs {
-            link::start(LinkConfig::new(spec), router.handle())
-                .await
-                .map_err(|e| CliError::Input(e.into()))?;
-        }
-        let mut internal =
-            router.add_internal_link("sitl").await.map_err(|e| CliError::Runtime(e.into()))?;
+        let (router, mut internal) = super::router_with_internal_link(specs, "sitl").await?;
         tracing::info!(autopilot = %args.autopilot, sensor_only = args.sensor_only, "sitl running");
         let end = drive(
             component.as_mut(),
