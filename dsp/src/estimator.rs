@@ -524,16 +524,7 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
         let (half, n) = (self.plan.half, self.plan.n);
         let (lo, hi) = self.plan.tracked_bins;
         let mut candidates = [Candidate::default(); MAX_CANDIDATES];
-        let count = extract::local_maxima(&self.series[half..n], lo, hi, &mut candidates);
-        let stats = match count {
-            0 => (0.0, 0.0),
-            _ => self.side_lobes(candidates[0].index, lo, hi),
-        };
-        let mut psrs = [0.0f32; MAX_CANDIDATES];
-        for (p, c) in psrs.iter_mut().zip(&candidates[..count]) {
-            *p = extract::psr(c.value, stats);
-        }
-        let detect_psr = extract::psr_for_quality(self.config.detect_quality);
+        let mut count = extract::local_maxima(&self.series[half..n], lo, hi, &mut candidates);
         let lobe = self.plan.lobe_bins as f32;
         // Lag changes by up to 2 / c per metre of wall motion.
         let speed_bins = self.config.max_speed_m_s * self.plan.frame_dt_s * 2.0
@@ -542,7 +533,28 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
         let gate = |misses: u32| {
             (extract::GATE_MIN_LOBES * lobe).max(lobe + speed_bins * (misses + 1) as f32)
         };
-        let decision = self.tracker.decide(&candidates[..count], &psrs[..count], detect_psr, gate);
+        if let Some(track) = self.tracker.track {
+            let g = gate(0);
+            let g_lo = (libm::ceilf(track.lag_bins - g).max(lo as f32)) as usize;
+            let g_hi = (libm::floorf(track.lag_bins + g).min(hi as f32)).max(0.0) as usize;
+            count = extract::include_gate_maximum(
+                &self.series[half..n],
+                g_lo.max(lo),
+                g_hi,
+                &mut candidates,
+                count,
+            );
+        }
+        let stats = match count {
+            0 => (0.0, 0.0),
+            _ => self.side_lobes(candidates[0].index, lo, hi),
+        };
+        let mut psrs = [0.0f32; MAX_CANDIDATES];
+        for (p, c) in psrs.iter_mut().zip(&candidates[..count]) {
+            *p = extract::psr(c.value, stats);
+        }
+        let thresholds = extract::Thresholds::for_detect_quality(self.config.detect_quality);
+        let decision = self.tracker.decide(&candidates[..count], &psrs[..count], thresholds, gate);
         let psr_of = |c: &Candidate| {
             candidates[..count].iter().position(|x| x == c).map_or(0.0, |i| psrs[i])
         };

@@ -14,7 +14,11 @@ const PSR_AT_QUALITY_100: f32 = 15.0;
 pub(crate) const JUMP_VALUE_RATIO: f32 = 1.5;
 /// ... for this many consecutive frames, at a consistent lag, before the tracker jumps to it.
 pub(crate) const REACQUIRE_FRAMES: u32 = 3;
-/// Frames without an in-gate detection before the track is dropped (about 0.5 s at 2048/44.1k).
+/// Quality from which an in-gate peak keeps the track (and a confirmed peak starts one): about
+/// PSR 4.2, above the ~3 sigma largest of the side lobes.
+pub(crate) const TRACK_QUALITY: u8 = 10;
+/// Frames without an in-gate detection before the track counts as lost (about 0.5 s at
+/// 2048/44.1k): it is still reported, but any confirmed peak may replace it.
 pub(crate) const MAX_MISSES: u32 = 10;
 /// Smallest gate half-width in units of the peak lobe half-width.
 pub(crate) const GATE_MIN_LOBES: f32 = 1.0;
@@ -57,6 +61,34 @@ pub(crate) fn local_maxima(
         count = (count + 1).min(MAX_CANDIDATES);
     }
     count
+}
+
+/// Makes sure the strongest local maximum of `signal` in `lo..=hi` (the track's gate) is among the
+/// candidates: a weak echo inside the gate must not be hidden by stronger maxima elsewhere. Keeps
+/// `out` sorted; returns the new count.
+pub(crate) fn include_gate_maximum(
+    signal: &[f32],
+    lo: usize,
+    hi: usize,
+    out: &mut [Candidate; MAX_CANDIDATES],
+    count: usize,
+) -> usize {
+    let mut gate = [Candidate::default(); MAX_CANDIDATES];
+    if lo > hi || local_maxima(signal, lo, hi, &mut gate) == 0 {
+        return count;
+    }
+    let best = gate[0];
+    if out[..count].iter().any(|c| c.index == best.index) {
+        return count;
+    }
+    let count = if count == MAX_CANDIDATES { count - 1 } else { count };
+    let mut pos = count;
+    while pos > 0 && out[pos - 1].value < best.value {
+        out[pos] = out[pos - 1];
+        pos -= 1;
+    }
+    out[pos] = best;
+    count + 1
 }
 
 /// The paper's top bins: the `PAPER_TOP_BINS` largest samples of `signal[lo..=hi]` (ties: lower
@@ -152,13 +184,37 @@ pub(crate) struct Tracker {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Track {
     pub lag_bins: f32,
+    /// Frames since the last in-gate detection (saturates at `MAX_MISSES + 1`: the track is then
+    /// "lost", still reported, and any confirmed detection replaces it).
     pub misses: u32,
+}
+
+impl Track {
+    pub(crate) fn lost(&self) -> bool {
+        self.misses > MAX_MISSES
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Pending {
     pub lag_bins: f32,
     pub frames: u32,
+}
+
+/// PSR thresholds of the tracker: `detect_psr` makes an estimate `detected` and lets a live track
+/// be abandoned; `track_psr` (lower) is enough to start, keep or replace a lost track, since a
+/// track also needs `REACQUIRE_FRAMES` consistent frames to start.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Thresholds {
+    pub detect_psr: f32,
+    pub track_psr: f32,
+}
+
+impl Thresholds {
+    pub(crate) fn for_detect_quality(detect_quality: u8) -> Self {
+        let detect_psr = psr_for_quality(detect_quality);
+        Self { detect_psr, track_psr: psr_for_quality(TRACK_QUALITY).min(detect_psr) }
+    }
 }
 
 /// What the tracker decided for this frame.
@@ -174,40 +230,55 @@ pub(crate) enum Decision {
 
 impl Tracker {
     /// One frame's decision from the sorted candidates, their PSRs and the gate half-width (bins)
-    /// for the current track. `refined` gives the sub-sample lag of a candidate.
+    /// (as a function of misses; the tracker uses the one-frame gate, `gate_bins(0)`).
+    ///
+    /// A new lag (the first track, or a jump away from the current one) is only taken after
+    /// `REACQUIRE_FRAMES` consecutive detections at a consistent lag: a single frame's background
+    /// maximum never moves the output. While a track exists, the output stays in its gate (the
+    /// best in-gate candidate, detected or not, else the track's lag) even after it is lost; a
+    /// lost track only stops requiring the jump candidate to beat an in-gate one.
     pub(crate) fn decide(
         &mut self,
         candidates: &[Candidate],
         psrs: &[f32],
-        detect_psr: f32,
+        thresholds: Thresholds,
         gate_bins: impl Fn(u32) -> f32,
     ) -> Decision {
+        let Thresholds { detect_psr, track_psr } = thresholds;
         let Some(track) = self.track else {
-            self.pending = None;
             return match candidates.first() {
-                Some(&best) if psrs[0] >= detect_psr => {
-                    self.track = Some(Track { lag_bins: best.index as f32, misses: 0 });
-                    Decision::Detected(best)
+                Some(&best) if psrs[0] >= track_psr => {
+                    if self.confirm(best, gate_bins(0)) {
+                        self.track = Some(Track { lag_bins: best.index as f32, misses: 0 });
+                        Decision::Detected(best)
+                    } else {
+                        Decision::Weak(best)
+                    }
                 }
-                Some(&best) => Decision::Weak(best),
-                None => Decision::Coast(0.0),
+                Some(&best) => {
+                    self.pending = None;
+                    Decision::Weak(best)
+                }
+                None => {
+                    self.pending = None;
+                    Decision::Coast(0.0)
+                }
             };
         };
-        let gate = gate_bins(track.misses);
-        let near = |index: usize, lag: f32| libm::fabsf(index as f32 - lag) <= gate;
-        let inside = candidates.iter().zip(psrs).find(|(c, _)| near(c.index, track.lag_bins));
-        let outside = candidates.iter().zip(psrs).find(|(c, _)| !near(c.index, track.lag_bins));
+        // One frame's worth of wall motion around the track; anything further is a jump, taken
+        // only after `REACQUIRE_FRAMES` consistent frames (so a wall that moved while its echo was
+        // weak is found again, and a single background maximum never is).
+        let gate = gate_bins(0);
+        let near = |c: &Candidate| libm::fabsf(c.index as f32 - track.lag_bins) <= gate;
+        let inside = candidates.iter().zip(psrs).find(|(c, _)| near(c));
+        let outside = candidates.iter().zip(psrs).find(|(c, _)| !near(c));
 
         if let Some((&out, &out_psr)) = outside {
-            let stronger = inside.is_none_or(|(c, _)| out.value > JUMP_VALUE_RATIO * c.value);
-            if out_psr >= detect_psr && stronger {
-                let frames = match self.pending {
-                    Some(p) if near(out.index, p.lag_bins) => p.frames + 1,
-                    _ => 1,
-                };
-                self.pending = Some(Pending { lag_bins: out.index as f32, frames });
-                if frames >= REACQUIRE_FRAMES {
-                    self.pending = None;
+            let beats_inside = inside.is_none_or(|(c, _)| out.value > JUMP_VALUE_RATIO * c.value);
+            // A live track yields only to a clear detection; a lost one to any confirmed track.
+            let jump_psr = if track.lost() { track_psr } else { detect_psr };
+            if beats_inside && out_psr >= jump_psr {
+                if self.confirm(out, gate) {
                     self.track = Some(Track { lag_bins: out.index as f32, misses: 0 });
                     return Decision::Detected(out);
                 }
@@ -219,18 +290,34 @@ impl Tracker {
         }
 
         match inside {
-            Some((&c, &p)) if p >= detect_psr => {
+            Some((&c, &p)) if p >= track_psr => {
                 self.track = Some(Track { lag_bins: c.index as f32, misses: 0 });
                 Decision::Detected(c)
             }
             other => {
-                let misses = track.misses + 1;
-                self.track = (misses <= MAX_MISSES).then_some(Track { misses, ..track });
+                let misses = (track.misses + 1).min(MAX_MISSES + 1);
+                self.track = Some(Track { misses, ..track });
                 match other {
                     Some((&c, _)) => Decision::Weak(c),
                     None => Decision::Coast(track.lag_bins),
                 }
             }
+        }
+    }
+
+    /// Counts `c` towards a new track; true once it was seen `REACQUIRE_FRAMES` frames running
+    /// within `gate` of the previous sighting (the pending count is then cleared).
+    fn confirm(&mut self, c: Candidate, gate: f32) -> bool {
+        let frames = match self.pending {
+            Some(p) if libm::fabsf(c.index as f32 - p.lag_bins) <= gate => p.frames + 1,
+            _ => 1,
+        };
+        if frames >= REACQUIRE_FRAMES {
+            self.pending = None;
+            true
+        } else {
+            self.pending = Some(Pending { lag_bins: c.index as f32, frames });
+            false
         }
     }
 
@@ -255,4 +342,88 @@ pub(crate) fn paper_choice(top: [Option<usize>; 3], previous: Option<usize>) -> 
         }
     }
     Some(best)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const T: Thresholds = Thresholds { detect_psr: 6.6, track_psr: 4.2 };
+    const GATE: f32 = 4.0;
+
+    /// Feeds one frame of (lag, value, psr) candidates, strongest first.
+    fn frame(t: &mut Tracker, cands: &[(usize, f32, f32)]) -> Decision {
+        let mut cs = [Candidate::default(); MAX_CANDIDATES];
+        let mut ps = [0.0f32; MAX_CANDIDATES];
+        for (k, &(index, value, psr)) in cands.iter().enumerate() {
+            cs[k] = Candidate { index, value };
+            ps[k] = psr;
+        }
+        t.decide(&cs[..cands.len()], &ps[..cands.len()], T, |m| GATE * (m + 1) as f32)
+    }
+
+    fn lag(d: Decision) -> f32 {
+        match d {
+            Decision::Detected(c) | Decision::Weak(c) => c.index as f32,
+            Decision::Coast(l) => l,
+        }
+    }
+
+    #[test]
+    fn a_track_needs_consistent_frames_to_start() {
+        let mut t = Tracker::default();
+        assert!(matches!(frame(&mut t, &[(100, 1.0, 5.0)]), Decision::Weak(_)));
+        assert!(matches!(frame(&mut t, &[(300, 1.0, 5.0)]), Decision::Weak(_)));
+        assert!(matches!(frame(&mut t, &[(101, 1.0, 5.0)]), Decision::Weak(_)));
+        assert!(matches!(frame(&mut t, &[(102, 1.0, 5.0)]), Decision::Weak(_)));
+        assert!(matches!(frame(&mut t, &[(101, 1.0, 5.0)]), Decision::Detected(_)));
+        assert_eq!(t.track.map(|k| k.lag_bins), Some(101.0));
+    }
+
+    #[test]
+    fn weak_frames_and_single_outliers_do_not_move_a_track() {
+        let mut t = Tracker::default();
+        for _ in 0..REACQUIRE_FRAMES {
+            frame(&mut t, &[(200, 1.0, 8.0)]);
+        }
+        // Many weak frames with background maxima elsewhere, even strong-looking single ones.
+        for k in 0..40 {
+            let junk = 50 + (k * 37) % 400;
+            let d =
+                frame(&mut t, &[(junk, 2.0, if k % 7 == 0 { 9.0 } else { 5.0 }), (201, 0.5, 2.0)]);
+            assert!((lag(d) - 200.0).abs() <= GATE, "frame {k}: output left the track: {d:?}");
+        }
+    }
+
+    #[test]
+    fn a_clear_consistent_jump_is_followed() {
+        let mut t = Tracker::default();
+        for _ in 0..REACQUIRE_FRAMES {
+            frame(&mut t, &[(200, 1.0, 8.0)]);
+        }
+        let mut followed = None;
+        for k in 0..REACQUIRE_FRAMES + 1 {
+            if let Decision::Detected(c) = frame(&mut t, &[(350, 3.0, 9.0), (200, 1.0, 3.0)]) {
+                if c.index == 350 {
+                    followed = Some(k);
+                    break;
+                }
+            }
+        }
+        assert_eq!(followed, Some(REACQUIRE_FRAMES - 1));
+    }
+
+    #[test]
+    fn a_lost_track_is_replaced_by_a_confirmed_weaker_peak() {
+        let mut t = Tracker::default();
+        for _ in 0..REACQUIRE_FRAMES {
+            frame(&mut t, &[(200, 1.0, 8.0)]);
+        }
+        // The echo moved away while weak: only 4.2 < psr < 6.6 at 330 for many frames.
+        let mut last = Decision::Coast(0.0);
+        for _ in 0..(MAX_MISSES + 1 + REACQUIRE_FRAMES) {
+            last = frame(&mut t, &[(330, 1.0, 5.0)]);
+        }
+        assert_eq!(last, Decision::Detected(Candidate { index: 330, value: 1.0 }));
+    }
 }

@@ -70,6 +70,32 @@ pub struct Args {
     /// Conditions of the ramp heatmaps (default: snr20 and hard; hard only with --quick).
     #[arg(long, value_delimiter = ',')]
     pub heatmap_conditions: Vec<String>,
+    /// Distance test: only these conditions (default: all; snr20 and hard with --quick).
+    #[arg(long, value_delimiter = ',')]
+    pub conditions: Vec<String>,
+    /// Distance test: only these sources (default: all; recorded with --quick).
+    #[arg(long, value_delimiter = ',')]
+    pub sources: Vec<String>,
+}
+
+/// The names in `wanted` (each must be one of `known`), or `default` when none were given.
+fn pick(
+    flag: &str,
+    wanted: &[String],
+    known: &[&'static str],
+    default: Vec<&'static str>,
+) -> Result<Vec<&'static str>, CliError> {
+    if wanted.is_empty() {
+        return Ok(default);
+    }
+    wanted
+        .iter()
+        .map(|w| {
+            known.iter().copied().find(|k| k == w).ok_or_else(|| {
+                CliError::input(format!("{flag}: unknown name '{w}' ({})", known.join(", ")))
+            })
+        })
+        .collect()
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> Result<(), CliError> {
@@ -128,13 +154,20 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let mut all_reaches: Vec<Reach> = Vec::new();
 
     if want(Section::Distance) {
+        let all_conditions: Vec<&'static str> = CONDITIONS.iter().map(|c| c.name).collect();
         let spec = MatrixSpec {
-            conditions: if args.quick {
-                vec!["snr20", "hard"]
-            } else {
-                CONDITIONS.iter().map(|c| c.name).collect()
-            },
-            sources: if args.quick { vec!["recorded"] } else { SOURCES.to_vec() },
+            conditions: pick(
+                "--conditions",
+                &args.conditions,
+                &all_conditions,
+                if args.quick { vec!["snr20", "hard"] } else { all_conditions.clone() },
+            )?,
+            sources: pick(
+                "--sources",
+                &args.sources,
+                &SOURCES,
+                if args.quick { vec!["recorded"] } else { SOURCES.to_vec() },
+            )?,
             distances_m: if args.quick {
                 QUICK_DISTANCES_M.to_vec()
             } else {

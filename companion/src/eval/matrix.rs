@@ -5,9 +5,10 @@
 use propsonar_dsp::EstimatorConfig;
 use propsonar_sim::Motion;
 
+use super::conditions::CONDITIONS;
 use super::parallel::par_map;
 use super::run::run_estimator;
-use super::scenes::{geometry, render, scene, seed};
+use super::scenes::{geometry, render, scene, seed, SOURCES};
 use super::stats::{reach_m, ErrorStats};
 
 /// What to run.
@@ -63,8 +64,13 @@ pub fn run_matrix(
     progress: impl Fn(usize, usize) + Sync,
 ) -> Result<Vec<MatrixRow>, String> {
     let mut jobs = Vec::new();
-    for (ci, c) in spec.conditions.iter().enumerate() {
-        for (si, s) in spec.sources.iter().enumerate() {
+    // Seeds from the positions in the full lists, so a subset run renders the same audio.
+    let index_of = |list: &[&str], name: &str| list.iter().position(|x| *x == name).unwrap_or(99);
+    let names: Vec<&str> = CONDITIONS.iter().map(|c| c.name).collect();
+    for c in &spec.conditions {
+        let ci = index_of(&names, c);
+        for s in &spec.sources {
+            let si = index_of(&SOURCES, s);
             for (di, &d) in spec.distances_m.iter().enumerate() {
                 jobs.push((ci, si, di, *c, *s, d));
             }
