@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Renders the scenes of the reference-null experiment and runs scripts/analysis/reference_nulls.py
-# (needs python3-numpy); writes docs/results/eval-reference-nulls.md.
+# and weightings.py (need python3-numpy); writes docs/results/eval-reference-nulls.md.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 cargo build --release --quiet -p propsonar
@@ -24,5 +24,9 @@ done
     echo "true echo lag. See eval-findings.md for what it shows."
     echo
     python3 scripts/analysis/reference_nulls.py "${args[@]}"
+    echo
+    echo "## Bin weightings (same scenes, wall null, even part removed)"
+    echo
+    python3 scripts/analysis/weightings.py "${args[@]}"
 } > docs/results/eval-reference-nulls.md
 cat docs/results/eval-reference-nulls.md
