@@ -5,7 +5,7 @@ use std::collections::VecDeque;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
-use propsonar_dsp::Method;
+use propsonar_dsp::{Extraction, Method};
 
 use crate::control::autopilot_modes::Flavour;
 use crate::control::{ControlLaw, ControllerConfig};
@@ -63,12 +63,27 @@ impl DemoTest {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum DemoFeedback {
     Rangefinder,
+    /// Beam method, tracked extraction (the dsp default).
     Beam,
+    /// Channel method (the paper's baseline), tracked extraction.
     Channel,
+    /// Beam method with the paper's extraction rule (top-3 bins, d = t c / 2): the paper's own
+    /// pipeline.
+    BeamPaper,
+    /// Channel method with the paper's extraction rule: the baseline as the paper ran it.
+    ChannelPaper,
 }
 
 impl DemoFeedback {
-    pub const ALL: [DemoFeedback; 3] =
+    pub const ALL: [DemoFeedback; 5] = [
+        DemoFeedback::Rangefinder,
+        DemoFeedback::Beam,
+        DemoFeedback::Channel,
+        DemoFeedback::BeamPaper,
+        DemoFeedback::ChannelPaper,
+    ];
+    /// The three of the paper's tables (also flown with the paper's control law).
+    pub const PAPER_TABLE: [DemoFeedback; 3] =
         [DemoFeedback::Rangefinder, DemoFeedback::Beam, DemoFeedback::Channel];
 
     pub fn name(self) -> &'static str {
@@ -76,6 +91,19 @@ impl DemoFeedback {
             DemoFeedback::Rangefinder => "rangefinder",
             DemoFeedback::Beam => "beam",
             DemoFeedback::Channel => "channel",
+            DemoFeedback::BeamPaper => "beam-paper",
+            DemoFeedback::ChannelPaper => "channel-paper",
+        }
+    }
+
+    /// The estimator's method and extraction (None: the optical rangefinder).
+    pub fn acoustic(self) -> Option<(Method, Extraction)> {
+        match self {
+            DemoFeedback::Rangefinder => None,
+            DemoFeedback::Beam => Some((Method::Beam, Extraction::Tracked)),
+            DemoFeedback::Channel => Some((Method::Channel, Extraction::Tracked)),
+            DemoFeedback::BeamPaper => Some((Method::Beam, Extraction::Paper)),
+            DemoFeedback::ChannelPaper => Some((Method::Channel, Extraction::Paper)),
         }
     }
 }
@@ -124,8 +152,8 @@ pub struct DemoOutcome {
     pub wall_clock_s: f64,
 }
 
-/// The full matrix: 2 tests x 3 feedbacks x 3 seeds with the default law; the paper law for every
-/// feedback on the first seed; the fault-injection run on both flavours.
+/// The full matrix: 2 tests x 5 feedbacks x 3 seeds with the default law; the paper law for the
+/// paper's three feedbacks on the first seed; the fault-injection run on both flavours.
 pub fn demo_jobs() -> Vec<DemoJob> {
     let mut jobs = Vec::new();
     for (i, &seed) in SEEDS.iter().enumerate() {
@@ -138,7 +166,7 @@ pub fn demo_jobs() -> Vec<DemoJob> {
         }
     }
     for test in [DemoTest::Square, DemoTest::Sine] {
-        for feedback in DemoFeedback::ALL {
+        for feedback in DemoFeedback::PAPER_TABLE {
             jobs.push(DemoJob {
                 test,
                 feedback,
@@ -192,15 +220,15 @@ pub fn run_job(job: &DemoJob, progress: impl FnMut(f64)) -> Result<WorldResult, 
             0
         },
     };
-    let method = match job.feedback {
-        DemoFeedback::Rangefinder => None,
-        DemoFeedback::Beam => Some(Method::Beam),
-        DemoFeedback::Channel => Some(Method::Channel),
-    };
-    let acoustic: Option<Box<dyn WallSensor>> = match method {
-        Some(m) => Some(Box::new(
-            AcousticSensor::new(m, &AcousticNoise::default(), job.seed)
-                .map_err(|e| e.to_string())?,
+    let acoustic: Option<Box<dyn WallSensor>> = match job.feedback.acoustic() {
+        Some((method, extraction)) => Some(Box::new(
+            AcousticSensor::with_extraction(
+                method,
+                extraction,
+                &AcousticNoise::default(),
+                job.seed,
+            )
+            .map_err(|e| e.to_string())?,
         )),
         None => None,
     };

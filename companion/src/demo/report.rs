@@ -208,6 +208,22 @@ fn check(ok: bool) -> &'static str {
     }
 }
 
+/// One row per demo feedback: the paper's numbers of its method (beam-paper and channel-paper,
+/// the paper's own pipeline, are shown against the paper's beam and channel rows too).
+fn paper_rows<R: Copy>(
+    table: &[R],
+    name: impl Fn(&R) -> &'static str,
+    rename: impl Fn(&R, &'static str) -> R,
+) -> Vec<R> {
+    DemoFeedback::ALL
+        .iter()
+        .filter_map(|f| {
+            let base = f.name().trim_end_matches("-paper");
+            table.iter().find(|r| name(r) == base).map(|r| rename(r, f.name()))
+        })
+        .collect()
+}
+
 /// report.md.
 pub fn report_markdown(outcomes: &[DemoOutcome], elapsed_s: f64, threads: usize) -> String {
     let m = metrics_json(outcomes);
@@ -217,7 +233,8 @@ pub fn report_markdown(outcomes: &[DemoOutcome], elapsed_s: f64, threads: usize)
         s,
         "The paper's closed-loop tests (Sharma et al., Sec. III-E) flown against the mock autopilot on a \
 virtual clock: square (120/200 mm, 20 s levels, 100 s) and sine (175 +- 35 mm, 20 s period, 80 s), \
-each with rangefinder, beam and channel feedback, three seeded runs (seeds 1, 2, 3; seed 2 on the PX4-like \
+each with rangefinder, beam and channel feedback (tracked extraction, the dsp default) and beam-paper and \
+channel-paper (the same methods with the paper's extraction rule: top-3 bins, d = t c / 2, as the paper ran them), three seeded runs (seeds 1, 2, 3; seed 2 on the PX4-like \
 autopilot, 1 and 3 on the ArduPilot-like one). Metrics are judged on the simulated true distance; \
 numbers are means over the three runs (metrics.json). Controller: the default `tracking` law. \
 {} runs in {:.0} s wall clock on {} threads.\n",
@@ -228,7 +245,8 @@ numbers are means over the three runs (metrics.json). Controller: the default `t
     let _ = writeln!(s, "## Square wave (paper Table II)\n");
     let _ = writeln!(s, "| Method | SS error v. target | SS std. dev. | Rise time | Overshoot % | paper: SS error | SS std | rise | overshoot |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
-    for (name, pe, ps, pr, po) in PAPER_SQUARE {
+    for (name, pe, ps, pr, po) in paper_rows(&PAPER_SQUARE, |r| r.0, |r, n| (n, r.1, r.2, r.3, r.4))
+    {
         let ours = m.square.get(name);
         let _ = writeln!(
             s,
@@ -243,7 +261,7 @@ numbers are means over the three runs (metrics.json). Controller: the default `t
     let _ = writeln!(s, "\n## Sine wave (paper Table III)\n");
     let _ = writeln!(s, "| Method | Avg error v. target | Std. dev. | Max error v. target | paper: avg | std | max |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|");
-    for (name, pa, ps, pm) in PAPER_SINE {
+    for (name, pa, ps, pm) in paper_rows(&PAPER_SINE, |r| r.0, |r, n| (n, r.1, r.2, r.3)) {
         let ours = m.sine.get(name);
         let _ = writeln!(
             s,
@@ -258,7 +276,7 @@ numbers are means over the three runs (metrics.json). Controller: the default `t
     let _ = writeln!(s, "The paper's law: x_c = Kp (x_t - x_p) per estimate, Kp = {}. Same vehicle, sensor and seed.\n", ControllerConfig::default().paper_kp);
     let _ = writeln!(s, "| Feedback | Law | SS error | SS std | Rise | Overshoot | Sine avg | Sine std | Sine max |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
-    for f in DemoFeedback::ALL {
+    for f in DemoFeedback::PAPER_TABLE {
         for law in [ControlLaw::Paper, ControlLaw::Tracking] {
             let pick = |test| {
                 outcomes
@@ -348,9 +366,7 @@ numbers are means over the three runs (metrics.json). Controller: the default `t
         .fold(f64::INFINITY, f64::min);
     let finished = all_ok.iter().filter(|r| r.runner_state == RunnerState::Finished).count();
     let beam_sq = m.square.get("beam");
-    let chan_sq = m.square.get("channel");
     let beam_si = m.sine.get("beam");
-    let chan_si = m.sine.get("channel");
     let _ = writeln!(s, "\n## Targets (issue 7, SITL)\n");
     let _ = writeln!(s, "| Target | Measured | |\n|---|---|---|");
     if let Some(b) = beam_sq {
@@ -387,11 +403,19 @@ numbers are means over the three runs (metrics.json). Controller: the default `t
             check(b.max_error_mm <= 25.0)
         );
     }
-    if let (Some(b), Some(c), Some(bs), Some(cs)) = (beam_sq, chan_sq, beam_si, chan_si) {
+    for (label, beam, channel) in [
+        ("tracked extraction (dsp default)", "beam", "channel"),
+        ("the paper's extraction rule", "beam-paper", "channel-paper"),
+    ] {
+        let (Some(b), Some(c), Some(bs), Some(cs)) =
+            (m.square.get(beam), m.square.get(channel), m.sine.get(beam), m.sine.get(channel))
+        else {
+            continue;
+        };
         let better = b.ss_error_mm < c.ss_error_mm && bs.avg_error_mm < cs.avg_error_mm;
         let _ = writeln!(
             s,
-            "| beam better than channel (square SS error and sine avg error) | {} vs {} mm, {} vs {} mm | {} |",
+            "| beam better than channel, {label} (square SS error and sine avg error) | {} vs {} mm, {} vs {} mm | {} |",
             f1(b.ss_error_mm), f1(c.ss_error_mm), f1(bs.avg_error_mm), f1(cs.avg_error_mm), check(better)
         );
     }

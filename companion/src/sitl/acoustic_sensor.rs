@@ -7,7 +7,7 @@ use std::path::Path;
 
 use propsonar_dialect::propsonar::{MavMessage, MavSensorOrientation};
 use propsonar_dialect::{distance_sensor_from_estimate, DistanceSensorConfig};
-use propsonar_dsp::{Estimator, EstimatorConfig, Geometry, Method, RustFft};
+use propsonar_dsp::{Estimator, EstimatorConfig, Extraction, Geometry, Method, RustFft};
 use propsonar_sim::scene::{ActuatorNoise, NoiseColor, PropellerSound, Reflection};
 use propsonar_sim::{Scene, SignalModel, Simulator};
 
@@ -94,11 +94,22 @@ impl AcousticSensor {
         noise: &AcousticNoise,
         seed: u64,
     ) -> Result<Self, AcousticSetupError> {
+        Self::with_extraction(method, Extraction::Tracked, noise, seed)
+    }
+
+    /// An acoustic sensor with `method` and `extraction`, the dsp's defaults otherwise.
+    pub fn with_extraction(
+        method: Method,
+        extraction: Extraction,
+        noise: &AcousticNoise,
+        seed: u64,
+    ) -> Result<Self, AcousticSetupError> {
         let scene = paper_scene(noise);
         let sample_rate_hz = scene.sample_rate_hz;
         let sim = Simulator::new(scene, seed)?;
         let config = EstimatorConfig {
             method,
+            extraction,
             sample_rate_hz: sample_rate_hz as f32,
             ..EstimatorConfig::default()
         };
