@@ -9,7 +9,8 @@ WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
 args=()
 for spec in "ambient recorded 1.0" "ambient white 0.5" "snr20 recorded 1.0" "snr20 recorded 2.0" \
-            "snr10 recorded 0.6" "snr0 white 1.0" "mismatch recorded 1.6" "floor recorded 1.2"; do
+            "snr10 recorded 0.6" "snr10 recorded 1.0" "snr0 recorded 0.3" "snr0 white 1.0" \
+            "mismatch recorded 1.6" "floor recorded 1.2" "hard recorded 0.5" "hard recorded 1.0"; do
     read -r noise source d <<<"$spec"
     f="$WORK/${noise}-${source}-${d}.wav"
     "$BIN" simulate --distance "$d" --duration 4 --noise "$noise" --source "$source" --seed 5 \

@@ -345,7 +345,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             configs.truncate(3);
         }
         let spec = MatrixSpec {
-            conditions: vec!["snr20", "hard"],
+            conditions: vec!["snr20", "snr10", "hard"],
             sources: vec!["recorded"],
             distances_m: if args.quick { vec![0.1, 0.7, 1.5] } else { DESIGN_DISTANCES_M.to_vec() },
             configs: configs.clone(),
@@ -357,7 +357,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         write(&out, "eval-design.csv", &rows_csv(&rows))?;
         let r = reaches(&rows);
         let mut table = String::from(
-            "| design | reach snr20 | reach hard | within 20 mm snr20 (mean) | within 20 mm hard (mean) |\n|---|---|---|---|---|\n",
+            "| design | reach snr20 | reach snr10 | reach hard | within 20 mm snr20 (mean) | within 20 mm snr10 (mean) | within 20 mm hard (mean) |\n|---|---|---|---|---|---|---|\n",
         );
         let mut best: Option<(f64, String)> = None;
         for (label, _) in &configs {
@@ -372,24 +372,27 @@ pub fn run(args: Args) -> Result<(), CliError> {
                     .collect();
                 v.iter().sum::<f64>() / v.len().max(1) as f64
             };
-            let score = reach("snr20") + reach("hard") + mean("snr20") + mean("hard");
+            let score = ["snr20", "snr10", "hard"].iter().map(|c| reach(c) + mean(c)).sum::<f64>();
             if best.as_ref().is_none_or(|b| score > b.0) {
                 best = Some((score, label.clone()));
             }
             let _ = writeln!(
                 table,
-                "| {label} | {} | {} | {:.0} % | {:.0} % |",
+                "| {label} | {} | {} | {} | {:.0} % | {:.0} % | {:.0} % |",
                 fmt_reach(reach("snr20")),
+                fmt_reach(reach("snr10")),
                 fmt_reach(reach("hard")),
                 mean("snr20") * 100.0,
+                mean("snr10") * 100.0,
                 mean("hard") * 100.0
             );
         }
         let _ = writeln!(
             md,
-            "## Beam design and weighting\n\nbeam/tracked, recorded props; the default is `differential+trace`; every other \
-             row changes one thing (or steering x weighting). Score = reach(snr20) + reach(hard) + the two mean shares. \
-             **Best: `{}`.** Full numbers: `eval-design.csv`.\n\n{table}",
+            "## Beam design and weighting\n\nbeam/tracked, recorded props; the dsp default is `differential+scot` (Tukey window, \
+             auto peak, remove-even, boxcar, propellers looked at along -x, 20 dB compensation); every other row changes \
+             one thing from it (or steering x weighting; `differential+trace` is the paper's design). Score = the sum of the reaches \
+             and mean shares of snr20, snr10 and hard; ties go to the first listed. **Best: `{}`.** Full numbers: `eval-design.csv`.\n\n{table}",
             best.map(|b| b.1).unwrap_or_default()
         );
     }

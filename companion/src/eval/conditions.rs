@@ -25,8 +25,9 @@ pub struct Condition {
     pub spec: &'static str,
 }
 
-/// The evaluation's conditions, easy to hard (issue 3 part 3).
-pub const CONDITIONS: [Condition; 8] = [
+/// The evaluation's conditions, easy to hard (issue 3 part 3), then three that locate the hard
+/// condition's two blockers: the ambient source's level, and everything but the ambient.
+pub const CONDITIONS: [Condition; 11] = [
     Condition { name: "snr20", description: "white self-noise at 20 dB SNR", spec: "snr=20" },
     Condition { name: "snr10", description: "white self-noise at 10 dB SNR", spec: "snr=10" },
     Condition { name: "snr0", description: "white self-noise at 0 dB SNR", spec: "snr=0" },
@@ -38,6 +39,13 @@ pub const CONDITIONS: [Condition; 8] = [
         name: "hard",
         description: "all together: 0 dB pink self-noise, ambient 0 dB, floor 1 m, soft wall 0.7, 1 dB mismatch",
         spec: "snr=0,self=pink,ambient=0,floor=1,wall=0.7,mismatch=1",
+    },
+    Condition { name: "ambient-10", description: "20 dB self-noise + pink ambient point source at -10 dB", spec: "snr=20,ambient=-10" },
+    Condition { name: "ambient-20", description: "20 dB self-noise + pink ambient point source at -20 dB", spec: "snr=20,ambient=-20" },
+    Condition {
+        name: "hard-no-ambient",
+        description: "hard without the ambient source: 0 dB pink self-noise, floor 1 m, soft wall 0.7, 1 dB mismatch",
+        spec: "snr=0,self=pink,floor=1,wall=0.7,mismatch=1",
     },
 ];
 

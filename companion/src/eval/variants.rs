@@ -36,14 +36,17 @@ pub fn beam_designs() -> Vec<(String, EstimatorConfig)> {
         v.push((format!("peak={p}"), EstimatorConfig { peak_signal: p, ..base() }));
     }
     v.push((
-        "direct=remove-even".into(),
-        EstimatorConfig { direct_path: DirectPath::RemoveEven, ..base() },
+        "direct=exclude".into(),
+        EstimatorConfig { direct_path: DirectPath::Exclude, ..base() },
     ));
     v.push((
         "look=propellers".into(),
         EstimatorConfig { propeller_direction: geometry().propeller_direction(), ..base() },
     ));
-    v.push(("averaging=boxcar".into(), EstimatorConfig { averaging: Averaging::Boxcar, ..base() }));
+    v.push((
+        "averaging=exponential".into(),
+        EstimatorConfig { averaging: Averaging::Exponential, ..base() },
+    ));
     v.push((
         "compensation=10dB".into(),
         EstimatorConfig { max_compensation_gain_db: 10.0, ..base() },
