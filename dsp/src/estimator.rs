@@ -554,7 +554,16 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
             *p = extract::psr(c.value, stats);
         }
         let thresholds = extract::Thresholds::for_detect_quality(self.config.detect_quality);
-        let decision = self.tracker.decide(&candidates[..count], &psrs[..count], thresholds, gate);
+        // A partly filled average is too noisy to start a track on (it would be held).
+        let averaged = self.frames_seen + 1 >= self.csd_frames_u32();
+        let decision = if averaged || self.tracker.track.is_some() {
+            self.tracker.decide(&candidates[..count], &psrs[..count], thresholds, gate)
+        } else {
+            match candidates[..count].first() {
+                Some(&best) => Decision::Weak(best),
+                None => Decision::Coast(0.0),
+            }
+        };
         let psr_of = |c: &Candidate| {
             candidates[..count].iter().position(|x| x == c).map_or(0.0, |i| psrs[i])
         };
