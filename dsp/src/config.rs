@@ -97,17 +97,17 @@ pub enum SpectralWindow {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum Averaging {
-    /// Exponential average with the same noise reduction as a `csd_frames` boxcar
+    /// Default: exponential average with the same noise reduction as a `csd_frames` boxcar
     /// (alpha = 2 / (csd_frames + 1)); a cumulative mean while fewer frames were seen. Fits any
-    /// config in the fixed state, but never forgets: at 8 frames of 2048 samples, 5 % of its
-    /// weight is audio older than 0.56 s.
-    Exponential,
-    /// Default: exact moving average of the last `csd_frames` frames (the paper's), kept as a
-    /// running sum over a ring of in-band CSD frames; the ring must fit the estimator's capacity
-    /// (it does for every `with_frame` default: band bins x frames ~ bandwidth x window). Every
-    /// estimate comes from the last `csd_frames x frame` of audio only (0.37 s by default).
-    /// Measured as accurate as the exponential one (docs/results/eval-report.md, window table).
+    /// config in the fixed state. At the default 6 frames of 2048 samples, 95 % of its weight is
+    /// in the last 0.42 s of audio. Measured best for a moving wall: 94 % of estimates within
+    /// 20 mm on a 0.1 m/s ramp, against 22 % for the 8-frame boxcar, whose equal weights smear the
+    /// moving echo's phase (docs/results/eval-report.md, window table).
     #[default]
+    Exponential,
+    /// Exact moving average of the last `csd_frames` frames (the paper's), kept as a running sum
+    /// over a ring of in-band CSD frames; the ring must fit the estimator's capacity (it does for
+    /// every `with_frame` default: band bins x frames ~ bandwidth x window).
     Boxcar,
 }
 
@@ -251,9 +251,9 @@ pub struct EstimatorConfig {
 const DEFAULT_BAND_LOW_HZ: f32 = 300.0;
 const DEFAULT_BAND_HIGH_HZ: f32 = 10_000.0;
 /// 8 frames of 2048 averaged: the measured floor of DESIGN.md.
-const DEFAULT_CSD_FRAMES: usize = 8;
-/// The default CSD average's audio window: 8 frames of 2048 samples at 44.1 kHz.
-const DEFAULT_AVERAGE_WINDOW_S: f32 = 8.0 * 2048.0 / 44_100.0;
+const DEFAULT_CSD_FRAMES: usize = 6;
+/// The default CSD average's length in audio: 6 frames of 2048 samples at 44.1 kHz.
+const DEFAULT_AVERAGE_WINDOW_S: f32 = 6.0 * 2048.0 / 44_100.0;
 /// The paper tested from 4 cm; below ~3 cm the echo merges with the zero-lag peak.
 const DEFAULT_MIN_DISTANCE_M: f32 = 0.04;
 const DEFAULT_MAX_DISTANCE_M: f32 = 2.5;
@@ -294,7 +294,7 @@ impl Default for EstimatorConfig {
 
 impl EstimatorConfig {
     /// Default config at another frame length and sample rate (hop = frame length), averaging
-    /// over the same audio window as the default (8 x 2048 samples at 44.1 kHz, 0.37 s): as many
+    /// over the same length of audio as the default (6 x 2048 samples at 44.1 kHz): as many
     /// frames as fit it, 1..=`MAX_CSD_FRAMES`.
     pub fn with_frame(sample_rate_hz: f32, frame_len: usize) -> Self {
         let frames = DEFAULT_AVERAGE_WINDOW_S * sample_rate_hz / frame_len.max(1) as f32;

@@ -163,8 +163,14 @@ pub const EXTRACT: ParamDef =
 pub const FRAME_LEN: ParamDef =
     int("PSN_FRAME_LEN", 2048.0, 512.0, 4096.0, "", "Frame length, power of two");
 /// Frames averaged in the cross-spectral density (beam method's moving average).
-pub const CSD_FRAMES: ParamDef =
-    int("PSN_CSD_FRAMES", 8.0, 1.0, 64.0, "", "CSD moving-average frames");
+pub const CSD_FRAMES: ParamDef = int(
+    "PSN_CSD_FRAMES",
+    6.0,
+    1.0,
+    64.0,
+    "",
+    "CSD average length (frames; exponential, alpha = 2/(n+1))",
+);
 /// Beam look direction towards the wall: azimuth from the array axis (x, forward), degrees.
 pub const LOOK_WALL_DEG: ParamDef =
     real("PSN_LOOK_WALL", 0.0, -180.0, 180.0, "deg", "Wall look direction");

@@ -9,9 +9,10 @@ use propsonar_dsp::EstimatorConfig;
 
 use crate::cli::CliError;
 use crate::eval::conditions::CONDITIONS;
-use crate::eval::heatmaps::{ramp_heatmaps, RAMP_FROM_M, RAMP_TO_M};
+use crate::eval::heatmaps::{ramp_heatmaps, ramp_share, RAMP_FROM_M, RAMP_TO_M};
 use crate::eval::matrix::{reaches, rows_csv, run_matrix, MatrixRow, MatrixSpec, Reach};
 use crate::eval::paper_figure::{draw_paper_figure, run_paper_cases};
+use crate::eval::parallel::par_map;
 use crate::eval::report::{
     distance_table, draw_distance_figure, draw_step_figure, fmt_reach, paper_table, reach_table,
 };
@@ -34,6 +35,8 @@ const TARGET_BEAM_SNR20_M: f64 = 2.0;
 const TARGET_BEAM_HARD_M: f64 = 1.0;
 const TARGET_CHANNEL_SNR20_M: f64 = 0.2;
 const TARGET_STEP_S: f64 = 0.5;
+/// The moving-wall score of the window table counts the ramp up to this distance (m).
+const RAMP_SCORE_MAX_M: f64 = 1.5;
 
 /// Sections of the evaluation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -252,29 +255,40 @@ pub fn run(args: Args) -> Result<(), CliError> {
         let steps =
             run_step("recorded", "snr20", &configs, if args.quick { 1 } else { 3 }, threads)
                 .map_err(rt)?;
+        let ramps: Vec<f64> = par_map(
+            &configs,
+            threads,
+            |(_, c)| ramp_share("recorded", "snr20", c, RAMP_SCORE_MAX_M),
+            |_, _| {},
+        )
+        .into_iter()
+        .collect::<Result<_, _>>()
+        .map_err(rt)?;
         let mut table = String::from(
-            "| config | rate (Hz) | oldest audio in an estimate (s) | within 20 mm, mean over distances | reach | step settle, worst (s) |\n|---|---|---|---|---|---|\n",
+            "| config | rate (Hz) | oldest audio in an estimate (s) | within 20 mm, mean over distances | reach | step settle, worst (s) | moving wall: within 20 mm |\n|---|---|---|---|---|---|---|\n",
         );
-        let mut csv =
-            String::from("config,rate_hz,window_s,mean_within_20mm,reach_m,step_settle_worst_s\n");
+        let mut csv = String::from(
+            "config,rate_hz,window_s,mean_within_20mm,reach_m,step_settle_worst_s,ramp_within_20mm\n",
+        );
         let r = reaches(&rows);
-        for (label, c) in &configs {
+        for ((label, c), ramp) in configs.iter().zip(&ramps) {
             let mine: Vec<&MatrixRow> = rows.iter().filter(|x| x.config == *label).collect();
             let mean = mine.iter().map(|x| x.stats.within).sum::<f64>() / mine.len().max(1) as f64;
             let reach = r.iter().find(|x| x.config == *label).map_or(0.0, |x| x.reach_m);
             let settle = worst_settle(&steps, label);
             let _ = writeln!(
                 table,
-                "| {label} | {:.1} | {:.2} | {:.0} % | {} | {} |",
+                "| {label} | {:.1} | {:.2} | {:.0} % | {} | {} | {:.0} % |",
                 rate_hz(c),
                 window_s(c),
                 mean * 100.0,
                 fmt_reach(reach),
-                settle.map_or("never".into(), |s| format!("{s:.2}"))
+                settle.map_or("never".into(), |s| format!("{s:.2}")),
+                ramp * 100.0
             );
             let _ = writeln!(
                 csv,
-                "{label},{:.2},{:.3},{:.3},{reach:.3},{}",
+                "{label},{:.2},{:.3},{:.3},{reach:.3},{},{ramp:.3}",
                 rate_hz(c),
                 window_s(c),
                 mean,

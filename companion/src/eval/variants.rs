@@ -59,7 +59,9 @@ pub fn windows() -> Vec<(String, EstimatorConfig)> {
     let mut v = Vec::new();
     for (n, k, avg) in [
         (2048, 8, Averaging::Exponential),
+        (2048, 6, Averaging::Exponential),
         (2048, 8, Averaging::Boxcar),
+        (2048, 6, Averaging::Boxcar),
         (2048, 4, Averaging::Boxcar),
         (1024, 16, Averaging::Boxcar),
         (1024, 8, Averaging::Boxcar),

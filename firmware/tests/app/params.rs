@@ -105,7 +105,7 @@ fn set_is_validated_echoed_and_survives_a_reboot() {
             ("PSN_MAX_DIST", 1.5),
             ("PSN_ORIENT", 2.0),
             ("PSN_METHOD", 0.0),
-            ("PSN_CSD_FRAMES", 8.0),
+            ("PSN_CSD_FRAMES", 6.0),
             ("PSN_CAL_STATE", 0.0),
             ("PSN_BAUD", 921_600.0)
         ]
