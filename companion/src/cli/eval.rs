@@ -404,7 +404,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         let _ = writeln!(
             md,
             "## Beam design and weighting\n\nbeam/tracked, recorded props; the dsp default is `differential+scot` (Tukey window, \
-             auto peak, remove-even, boxcar, propellers looked at along -x, 20 dB compensation); every other row changes \
+             auto peak, remove-even, exponential x6, propellers looked at along -x, 20 dB compensation); every other row changes \
              one thing from it (or steering x weighting; `differential+trace` is the paper's design). Score = the sum of the reaches \
              and mean shares of snr20, snr10 and hard; ties go to the first listed. **Best: `{}`.** Full numbers: `eval-design.csv`.\n\n{table}",
             best.map(|b| b.1).unwrap_or_default()

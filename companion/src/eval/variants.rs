@@ -43,10 +43,7 @@ pub fn beam_designs() -> Vec<(String, EstimatorConfig)> {
         "look=propellers".into(),
         EstimatorConfig { propeller_direction: geometry().propeller_direction(), ..base() },
     ));
-    v.push((
-        "averaging=exponential".into(),
-        EstimatorConfig { averaging: Averaging::Exponential, ..base() },
-    ));
+    v.push(("averaging=boxcar".into(), EstimatorConfig { averaging: Averaging::Boxcar, ..base() }));
     v.push((
         "compensation=10dB".into(),
         EstimatorConfig { max_compensation_gain_db: 10.0, ..base() },
