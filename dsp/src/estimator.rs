@@ -57,6 +57,9 @@ pub struct Estimator<F: Fft = MicroFft, const MAX_FRAME: usize = 4096> {
     /// In-band spectrum, interleaved: the front mic's FFT during a frame, then the weighted
     /// spectrum W whose inverse is the delay series.
     bins: [f32; MAX_FRAME],
+    /// The spectral window per band bin (`plan.spectral_window`, tabulated once: it was 8 % of a
+    /// frame's time when evaluated per bin).
+    window: [f32; MAX_FRAME],
     /// In-band baseline spectrum (free-field W) subtracted before extraction.
     baseline: [f32; MAX_FRAME],
     has_baseline: bool,
@@ -87,12 +90,17 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
     pub fn new(config: EstimatorConfig, geometry: &Geometry) -> Result<Self, ConfigError> {
         let plan = Plan::new(&config, geometry, MAX_FRAME, Self::ring_bin_frames())?;
         let fft = F::new(config.frame_len)?;
+        let mut window = [0.0; MAX_FRAME];
+        for (i, w) in window.iter_mut().take(plan.band_bins).enumerate() {
+            *w = plan.spectral_window(plan.k_lo + i, config.sample_rate_hz);
+        }
         Ok(Self {
             config,
             geometry: geometry.clone(),
             plan,
             fft,
             time: [0.0; MAX_FRAME],
+            window,
             bins: [0.0; MAX_FRAME],
             baseline: [0.0; MAX_FRAME],
             has_baseline: false,
@@ -325,8 +333,7 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
     /// The weighted in-band spectrum W into `bins`: beam cross-spectrum or channel difference,
     /// normalised per bin and multiplied by the spectral window.
     fn weigh_spectrum(&mut self) {
-        let fs = self.config.sample_rate_hz;
-        let (k_lo, nb) = (self.plan.k_lo, self.plan.band_bins);
+        let nb = self.plan.band_bins;
         match self.plan.method {
             Method::Beam => self.weigh_beam(),
             Method::Channel => {
@@ -337,7 +344,7 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
                     // no longer dominate.
                     let m = 0.5 * (libm::sqrtf(p1.max(0.0)) + libm::sqrtf(p2.max(0.0)));
                     let den = m * m;
-                    let w = self.plan.spectral_window(k_lo + i, fs);
+                    let w = self.window[i];
                     let d = if den > f32::MIN_POSITIVE { (p1 - p2) / den * w } else { 0.0 };
                     self.bins[2 * i] = if d.is_finite() { d } else { 0.0 };
                     self.bins[2 * i + 1] = 0.0;
@@ -400,7 +407,7 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
                     libm::sqrtf((pw * pp).max(0.0))
                 }
             };
-            let w = self.plan.spectral_window(k_lo + i, fs);
+            let w = self.window[i];
             let value =
                 if den > f32::MIN_POSITIVE { c * (w / den) } else { Complex32::new(0.0, 0.0) };
             let ok = value.re.is_finite() && value.im.is_finite();
@@ -582,14 +589,30 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
         self.last_psr = psr;
         let delay_s = lag_bins / fs;
         let distance_m = self.geometry.distance_from_delay_m(delay_s);
-        let slope = self.geometry.distance_from_delay_m((lag_bins + 0.5) / fs)
-            - self.geometry.distance_from_delay_m((lag_bins - 0.5) / fs);
+        let slope = self.metres_per_lag_bin(distance_m, lag_bins);
         Estimate {
             distance_m,
             delay_s,
             quality,
             variance_m2: self.variance(psr, slope, detected),
             detected,
+        }
+    }
+
+    /// Local slope of the lag -> distance map at `distance_m` (metres per lag bin), from the
+    /// forward model (two cheap lag evaluations instead of two more bisections); the bisected
+    /// difference where the forward model is flat (a wall touching the array).
+    fn metres_per_lag_bin(&self, distance_m: f32, lag_bins: f32) -> f32 {
+        const STEP_M: f32 = 1e-3;
+        let fs = self.config.sample_rate_hz;
+        let (lo, hi) = ((distance_m - STEP_M).max(0.0), distance_m + STEP_M);
+        let dlag_bins = (self.geometry.echo_delay_s(hi) - self.geometry.echo_delay_s(lo)) * fs;
+        let slope = (hi - lo) / dlag_bins;
+        if dlag_bins > 0.0 && slope.is_finite() {
+            slope
+        } else {
+            self.geometry.distance_from_delay_m((lag_bins + 0.5) / fs)
+                - self.geometry.distance_from_delay_m((lag_bins - 0.5) / fs)
         }
     }
 
