@@ -57,9 +57,10 @@ pub struct Estimator<F: Fft = MicroFft, const MAX_FRAME: usize = 4096> {
     /// In-band spectrum, interleaved: the front mic's FFT during a frame, then the weighted
     /// spectrum W whose inverse is the delay series.
     bins: [f32; MAX_FRAME],
-    /// The spectral window per band bin (`plan.spectral_window`, tabulated once: it was 8 % of a
-    /// frame's time when evaluated per bin).
+    /// The spectral window per band bin (`plan.spectral_window`, tabulated on the first frame:
+    /// it was 8 % of a frame's time when evaluated per bin).
     window: [f32; MAX_FRAME],
+    window_filled: bool,
     /// In-band baseline spectrum (free-field W) subtracted before extraction.
     baseline: [f32; MAX_FRAME],
     has_baseline: bool,
@@ -90,17 +91,15 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
     pub fn new(config: EstimatorConfig, geometry: &Geometry) -> Result<Self, ConfigError> {
         let plan = Plan::new(&config, geometry, MAX_FRAME, Self::ring_bin_frames())?;
         let fft = F::new(config.frame_len)?;
-        let mut window = [0.0; MAX_FRAME];
-        for (i, w) in window.iter_mut().take(plan.band_bins).enumerate() {
-            *w = plan.spectral_window(plan.k_lo + i, config.sample_rate_hz);
-        }
+        // Built in place (no local arrays): the firmware rebuilds estimators on its stack.
         Ok(Self {
             config,
             geometry: geometry.clone(),
             plan,
             fft,
             time: [0.0; MAX_FRAME],
-            window,
+            window: [0.0; MAX_FRAME],
+            window_filled: false,
             bins: [0.0; MAX_FRAME],
             baseline: [0.0; MAX_FRAME],
             has_baseline: false,
@@ -224,6 +223,13 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
             if let Some(index) = frame.iter().position(|v| !v.is_finite()) {
                 return Err(FrameError::NonFinite { channel, index });
             }
+        }
+        if !self.window_filled {
+            let (k_lo, nb, fs) = (self.plan.k_lo, self.plan.band_bins, self.config.sample_rate_hz);
+            for (i, w) in self.window.iter_mut().take(nb).enumerate() {
+                *w = self.plan.spectral_window(k_lo + i, fs);
+            }
+            self.window_filled = true;
         }
         self.accumulate_csd(front, rear);
         self.weigh_spectrum();
