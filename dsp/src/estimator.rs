@@ -57,10 +57,9 @@ pub struct Estimator<F: Fft = MicroFft, const MAX_FRAME: usize = 4096> {
     /// In-band spectrum, interleaved: the front mic's FFT during a frame, then the weighted
     /// spectrum W whose inverse is the delay series.
     bins: [f32; MAX_FRAME],
-    /// The spectral window per band bin (`plan.spectral_window`, tabulated on the first frame:
-    /// it was 8 % of a frame's time when evaluated per bin).
+    /// The spectral window per band bin (`plan.spectral_window`, tabulated on the first frame after
+    /// construction or `reset`: it was 8 % of a frame's time when evaluated per bin).
     window: [f32; MAX_FRAME],
-    window_filled: bool,
     /// In-band baseline spectrum (free-field W) subtracted before extraction.
     baseline: [f32; MAX_FRAME],
     has_baseline: bool,
@@ -99,7 +98,6 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
             fft,
             time: [0.0; MAX_FRAME],
             window: [0.0; MAX_FRAME],
-            window_filled: false,
             bins: [0.0; MAX_FRAME],
             baseline: [0.0; MAX_FRAME],
             has_baseline: false,
@@ -224,12 +222,11 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
                 return Err(FrameError::NonFinite { channel, index });
             }
         }
-        if !self.window_filled {
+        if self.frames_seen == 0 {
             let (k_lo, nb, fs) = (self.plan.k_lo, self.plan.band_bins, self.config.sample_rate_hz);
             for (i, w) in self.window.iter_mut().take(nb).enumerate() {
                 *w = self.plan.spectral_window(k_lo + i, fs);
             }
-            self.window_filled = true;
         }
         self.accumulate_csd(front, rear);
         self.weigh_spectrum();
@@ -543,16 +540,13 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
         let speed_bins = self.config.max_speed_m_s * self.plan.frame_dt_s * 2.0
             / self.geometry.sound_speed_m_s
             * fs;
-        let gate = |misses: u32| {
-            (extract::GATE_MIN_LOBES * lobe).max(lobe + speed_bins * (misses + 1) as f32)
-        };
+        let gate = (extract::GATE_MIN_LOBES * lobe).max(lobe + speed_bins);
         if let Some(track) = self.tracker.track {
-            let g = gate(0);
-            let g_lo = (libm::ceilf(track.lag_bins - g).max(lo as f32)) as usize;
-            let g_hi = (libm::floorf(track.lag_bins + g).min(hi as f32)).max(0.0) as usize;
+            let g_lo = (libm::ceilf(track.lag_bins - gate).max(lo as f32)) as usize;
+            let g_hi = (libm::floorf(track.lag_bins + gate).min(hi as f32)).max(0.0) as usize;
             count = extract::include_gate_maximum(
                 &self.series[half..n],
-                g_lo.max(lo),
+                g_lo,
                 g_hi,
                 &mut candidates,
                 count,

@@ -229,8 +229,8 @@ pub(crate) enum Decision {
 }
 
 impl Tracker {
-    /// One frame's decision from the sorted candidates, their PSRs and the gate half-width (bins)
-    /// (as a function of misses; the tracker uses the one-frame gate, `gate_bins(0)`).
+    /// One frame's decision from the sorted candidates, their PSRs and the gate half-width (bins):
+    /// one frame's worth of wall motion around the track.
     ///
     /// A new lag (the first track, or a jump away from the current one) is only taken after
     /// `REACQUIRE_FRAMES` consecutive detections at a consistent lag: a single frame's background
@@ -242,13 +242,13 @@ impl Tracker {
         candidates: &[Candidate],
         psrs: &[f32],
         thresholds: Thresholds,
-        gate_bins: impl Fn(u32) -> f32,
+        gate: f32,
     ) -> Decision {
         let Thresholds { detect_psr, track_psr } = thresholds;
         let Some(track) = self.track else {
             return match candidates.first() {
                 Some(&best) if psrs[0] >= track_psr => {
-                    if self.confirm(best, gate_bins(0)) {
+                    if self.confirm(best, gate) {
                         self.track = Some(Track { lag_bins: best.index as f32, misses: 0 });
                         Decision::Detected(best)
                     } else {
@@ -265,10 +265,9 @@ impl Tracker {
                 }
             };
         };
-        // One frame's worth of wall motion around the track; anything further is a jump, taken
-        // only after `REACQUIRE_FRAMES` consistent frames (so a wall that moved while its echo was
-        // weak is found again, and a single background maximum never is).
-        let gate = gate_bins(0);
+        // Anything beyond the gate is a jump, taken only after `REACQUIRE_FRAMES` consistent
+        // frames (so a wall that moved while its echo was weak is found again, and a single
+        // background maximum never is).
         let near = |c: &Candidate| libm::fabsf(c.index as f32 - track.lag_bins) <= gate;
         let inside = candidates.iter().zip(psrs).find(|(c, _)| near(c));
         let outside = candidates.iter().zip(psrs).find(|(c, _)| !near(c));
@@ -359,7 +358,7 @@ mod tests {
             cs[k] = Candidate { index, value };
             ps[k] = psr;
         }
-        t.decide(&cs[..cands.len()], &ps[..cands.len()], T, |m| GATE * (m + 1) as f32)
+        t.decide(&cs[..cands.len()], &ps[..cands.len()], T, GATE)
     }
 
     fn lag(d: Decision) -> f32 {
