@@ -4,10 +4,9 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use super::{CliError, InputContext};
+use super::{parse_links, CliError, InputContext};
 use crate::control::autopilot_session::SessionConfig;
 use crate::control::{ControlLaw, ControllerConfig, OutputKind};
-use crate::link::LinkSpec;
 use crate::mission::companion::{CompanionCore, Feedback};
 use crate::mission::{write_csv, Mission, RunnerState};
 use crate::sitl::realtime::drive;
@@ -53,12 +52,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), CliError> {
     let mission = Mission::load(&args.file).input_context("mission")?;
-    let specs: Vec<LinkSpec> = args
-        .links
-        .iter()
-        .map(|s| s.parse::<LinkSpec>())
-        .collect::<Result<_, _>>()
-        .input_context("--link")?;
+    let specs = parse_links(&args.links)?;
     let controller = ControllerConfig {
         law: args.law,
         output: args.output,

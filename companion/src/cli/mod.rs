@@ -11,6 +11,7 @@ pub mod run;
 pub mod simulate;
 pub mod sitl;
 
+use crate::link::LinkSpec;
 use std::process::ExitCode;
 
 /// What a subcommand can fail with; decides the exit code.
@@ -57,11 +58,16 @@ impl From<anyhow::Error> for CliError {
     }
 }
 
+/// The `--link SPEC` arguments, parsed; the error names the flag (exit code 2).
+pub(crate) fn parse_links(links: &[String]) -> Result<Vec<LinkSpec>, CliError> {
+    links.iter().map(|s| s.parse::<LinkSpec>()).collect::<Result<_, _>>().input_context("--link")
+}
+
 /// Starts a router over `specs` (no status line, no tlog) and attaches one internal link named
 /// `name`: the start-up shared by `propsonar mission` and `propsonar sitl`. A link that cannot
 /// start is bad input (exit 2).
 pub(crate) async fn router_with_internal_link(
-    specs: Vec<crate::link::LinkSpec>,
+    specs: Vec<LinkSpec>,
     name: &str,
 ) -> Result<(crate::router::Router, crate::router::InternalLink), CliError> {
     use crate::router::{Router, RouterOptions, ServiceOptions};

@@ -6,9 +6,8 @@ use std::time::Duration;
 
 use propsonar_dsp::Method;
 
-use super::{CliError, InputContext};
+use super::{parse_links, CliError};
 use crate::control::autopilot_modes::Flavour;
-use crate::link::LinkSpec;
 use crate::sitl::acoustic_sensor::{AcousticNoise, AcousticSensor};
 use crate::sitl::mock_autopilot::MockAutopilot;
 use crate::sitl::nodes::{SensorOnlyNode, SensorSlot, SitlNode};
@@ -99,12 +98,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if args.duration.is_some_and(|d| !(d.is_finite() && d > 0.0)) {
         return Err(CliError::input("--duration must be a positive number of seconds"));
     }
-    let specs: Vec<LinkSpec> = args
-        .links
-        .iter()
-        .map(|s| s.parse::<LinkSpec>())
-        .collect::<Result<_, _>>()
-        .input_context("--link")?;
+    let specs = parse_links(&args.links)?;
     let slots = sensors(&args)?;
     let mut component: Box<dyn Component> = if args.sensor_only {
         Box::new(SensorOnlyNode::new(slots, args.wall_north))
