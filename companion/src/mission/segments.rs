@@ -61,7 +61,7 @@ pub enum Segment {
 /// A bad mission file.
 #[derive(Debug, thiserror::Error)]
 pub enum MissionError {
-    #[error("cannot read mission {path}: {source}")]
+    #[error("cannot read mission {path}")]
     Read { path: String, source: std::io::Error },
     #[error("mission {path}: {message}")]
     Parse { path: String, message: String },
