@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # propsonar-dialect builds for the Teensy's target without std (thumbv7em-none-eabihf, no default
 # features): rustup's target when installed, else Debian's rustc-web with core built from
-# rust-web-src (DESIGN.md "Building the firmware on these machines"). Own target dir: no lock waits.
-# Unoptimised on purpose: the check is "it compiles for the target"; the firmware's own build
-# (50-firmware.sh) compiles it optimised.
+# rust-web-src (DESIGN.md "Building the firmware on these machines"). Same target dir and flags as
+# 30-nostd-dsp.sh, so `core` is built once. Unoptimised on purpose: the check is "it compiles for
+# the target"; the firmware's own build (50-firmware.sh) compiles it optimised.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 TARGET=thumbv7em-none-eabihf
-export CARGO_TARGET_DIR="${CARGO_TARGET_DIR_NOSTD_DIALECT:-$PWD/target-nostd-dialect}"
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$PWD/target}/thumbv7em"
 FAST=(--config 'profile.dev.opt-level=0' --config 'profile.dev.debug=0'
       --config 'profile.dev.package."*".opt-level=0')
 if command -v rustup >/dev/null 2>&1 && rustup target list --installed 2>/dev/null | grep -qx "$TARGET"; then

@@ -63,5 +63,5 @@ def propsonar_mavlink(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def propsonar_bin() -> Path:
-    """The release `propsonar` binary (PROPSONAR_BIN)."""
+    """The `propsonar` binary (PROPSONAR_BIN, built by scripts/checks/40-peers.sh)."""
     return env_path("PROPSONAR_BIN")
