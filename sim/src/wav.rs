@@ -90,83 +90,176 @@ pub enum WavError {
 
 /// Reads a whole WAV file into deinterleaved f32 channels.
 pub fn read_wav(path: impl AsRef<Path>) -> Result<Wav, WavError> {
-    let path = path.as_ref();
-    let reader = open_reader(path)?;
-    let spec = reader.spec();
-    let n_ch = usize::from(spec.channels.max(1));
-    if let Some(channels) = read_pcm_fast(reader, path)? {
-        return Ok(Wav { sample_rate_hz: spec.sample_rate, channels });
-    }
-    // Other encodings (8/32-bit int, odd sizes) through hound's generic sample iterator.
-    let reader = open_reader(path)?;
-    let interleaved: Vec<f32> = match (spec.sample_format, spec.bits_per_sample) {
-        (hound::SampleFormat::Float, 32) => reader.into_samples::<f32>().collect::<Result<_, _>>(),
-        (hound::SampleFormat::Int, bits @ 1..=32) => {
-            let scale = 1.0 / (1u64 << (bits - 1)) as f64;
-            reader
-                .into_samples::<i32>()
-                .map(|s| s.map(|v| (f64::from(v) * scale) as f32))
-                .collect::<Result<_, _>>()
-        }
-        (fmt, bits) => {
-            let kind = if fmt == hound::SampleFormat::Float { "float" } else { "int" };
-            return Err(WavError::Unsupported { path: path.to_path_buf(), bits, kind });
+    let mut stream = WavStream::open(path)?;
+    let n_ch = stream.channels();
+    let mut channels = vec![Vec::with_capacity(stream.frames()); n_ch];
+    let mut block = vec![Vec::new(); n_ch];
+    while stream.read_block(&mut block, STREAM_BLOCK_FRAMES)? > 0 {
+        for (all, part) in channels.iter_mut().zip(&block) {
+            all.extend_from_slice(part);
         }
     }
-    .map_err(|source| WavError::Format { path: path.to_path_buf(), source })?;
-    Ok(Wav { sample_rate_hz: spec.sample_rate, channels: deinterleave(&interleaved, n_ch) })
+    Ok(Wav { sample_rate_hz: stream.sample_rate_hz(), channels })
 }
 
+/// Frames [`read_wav`] decodes per block (64 KiB of 16-bit stereo).
+const STREAM_BLOCK_FRAMES: usize = 16_384;
+
 type FileReader = hound::WavReader<std::io::BufReader<std::fs::File>>;
+
+/// A WAV file read block by block (constant memory whatever the file's length): `propsonar
+/// estimate` streams through it. 16-bit PCM and 32-bit float are decoded straight from the data
+/// chunk's bytes; the other encodings go through hound's sample iterator.
+pub struct WavStream {
+    path: PathBuf,
+    sample_rate_hz: u32,
+    channels: usize,
+    /// Samples (all channels) not read yet, from the header.
+    remaining: usize,
+    frames: usize,
+    decoder: Decoder,
+}
+
+enum Decoder {
+    /// 16-bit int (width 2) or 32-bit float (width 4) from the raw data bytes.
+    Raw { data: std::io::BufReader<std::fs::File>, width: usize, bytes: Vec<u8> },
+    /// Integer PCM of another size, scaled by 1 / 2^(bits-1).
+    Int { reader: FileReader, scale: f64, interleaved: Vec<f32> },
+}
+
+impl std::fmt::Debug for WavStream {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WavStream")
+            .field("path", &self.path)
+            .field("sample_rate_hz", &self.sample_rate_hz)
+            .field("channels", &self.channels)
+            .field("frames", &self.frames)
+            .finish_non_exhaustive()
+    }
+}
+
+impl WavStream {
+    /// Opens `path` and parses its header; refuses encodings this module does not decode.
+    pub fn open(path: impl AsRef<Path>) -> Result<Self, WavError> {
+        let path = path.as_ref().to_path_buf();
+        let reader = open_reader(&path)?;
+        let spec = reader.spec();
+        let channels = usize::from(spec.channels.max(1));
+        let remaining = reader.len() as usize;
+        let decoder = match (spec.sample_format, spec.bits_per_sample) {
+            (hound::SampleFormat::Int, 16) => {
+                Decoder::Raw { data: reader.into_inner(), width: 2, bytes: Vec::new() }
+            }
+            (hound::SampleFormat::Float, 32) => {
+                Decoder::Raw { data: reader.into_inner(), width: 4, bytes: Vec::new() }
+            }
+            (hound::SampleFormat::Int, bits @ 1..=32) => Decoder::Int {
+                reader,
+                scale: 1.0 / (1u64 << (bits - 1)) as f64,
+                interleaved: Vec::new(),
+            },
+            (fmt, bits) => {
+                let kind = if fmt == hound::SampleFormat::Float { "float" } else { "int" };
+                return Err(WavError::Unsupported { path, bits, kind });
+            }
+        };
+        Ok(Self {
+            path,
+            sample_rate_hz: spec.sample_rate,
+            channels,
+            remaining,
+            frames: remaining / channels,
+            decoder,
+        })
+    }
+
+    /// Sample rate in Hz.
+    pub fn sample_rate_hz(&self) -> u32 {
+        self.sample_rate_hz
+    }
+
+    /// Channel count.
+    pub fn channels(&self) -> usize {
+        self.channels
+    }
+
+    /// Frames (samples per channel) the header announces.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// Duration in seconds, from the header.
+    pub fn duration_s(&self) -> f64 {
+        self.frames as f64 / f64::from(self.sample_rate_hz.max(1))
+    }
+
+    /// Decodes up to `max_frames` frames into `block` (resized to one vector per channel, each
+    /// cleared first) and returns how many were read: 0 at the end of the data. A data chunk
+    /// shorter than its header says is a [`WavError::Format`].
+    pub fn read_block(
+        &mut self,
+        block: &mut Vec<Vec<f32>>,
+        max_frames: usize,
+    ) -> Result<usize, WavError> {
+        use std::io::Read;
+        let n_ch = self.channels;
+        block.resize_with(n_ch, Vec::new);
+        block.iter_mut().for_each(Vec::clear);
+        let frames = (self.remaining / n_ch).min(max_frames);
+        if frames == 0 {
+            return Ok(0);
+        }
+        let samples = frames * n_ch;
+        let path = &self.path;
+        let format_err = |source| WavError::Format { path: path.clone(), source };
+        match &mut self.decoder {
+            Decoder::Raw { data, width, bytes } => {
+                let width = *width;
+                bytes.resize(samples * width, 0);
+                data.read_exact(bytes).map_err(|e| format_err(hound::Error::IoError(e)))?;
+                // Decoded and deinterleaved channel by channel: sequential writes into outputs
+                // sized up front, no per-sample capacity checks.
+                let frame = n_ch * width;
+                for (c, out) in block.iter_mut().enumerate() {
+                    out.resize(frames, 0.0);
+                    let at = bytes.chunks_exact(frame).map(|f| &f[c * width..]);
+                    if width == 2 {
+                        for (o, b) in out.iter_mut().zip(at) {
+                            *o = f32::from(i16::from_le_bytes([b[0], b[1]])) * (1.0 / 32768.0);
+                        }
+                    } else {
+                        for (o, b) in out.iter_mut().zip(at) {
+                            *o = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+                        }
+                    }
+                }
+            }
+            Decoder::Int { reader, scale, interleaved } => {
+                interleaved.clear();
+                for sample in reader.samples::<i32>().take(samples) {
+                    interleaved.push((f64::from(sample.map_err(format_err)?) * *scale) as f32);
+                }
+                if interleaved.len() < samples {
+                    let e = std::io::Error::from(std::io::ErrorKind::UnexpectedEof);
+                    return Err(format_err(hound::Error::IoError(e)));
+                }
+                for frame in interleaved.chunks_exact(n_ch) {
+                    for (out, &v) in block.iter_mut().zip(frame) {
+                        out.push(v);
+                    }
+                }
+            }
+        }
+        self.remaining -= samples;
+        Ok(frames)
+    }
+}
 
 fn open_reader(path: &Path) -> Result<FileReader, WavError> {
     let file = std::fs::File::open(path)
         .map_err(|source| WavError::Open { path: path.to_path_buf(), source })?;
     hound::WavReader::new(std::io::BufReader::new(file))
         .map_err(|source| WavError::Format { path: path.to_path_buf(), source })
-}
-
-fn deinterleave(interleaved: &[f32], n_ch: usize) -> Vec<Vec<f32>> {
-    let frames = interleaved.len() / n_ch;
-    let mut channels = vec![Vec::with_capacity(frames); n_ch];
-    for frame in interleaved.chunks_exact(n_ch) {
-        for (ch, &s) in channels.iter_mut().zip(frame) {
-            ch.push(s);
-        }
-    }
-    channels
-}
-
-/// 16-bit PCM and 32-bit float decoded straight from the data chunk's bytes (hound has parsed
-/// the header and stops at the data), several times faster than per-sample decoding.
-fn read_pcm_fast(reader: FileReader, path: &Path) -> Result<Option<Vec<Vec<f32>>>, WavError> {
-    use std::io::Read;
-    let spec = reader.spec();
-    let width = match (spec.sample_format, spec.bits_per_sample) {
-        (hound::SampleFormat::Int, 16) => 2,
-        (hound::SampleFormat::Float, 32) => 4,
-        _ => return Ok(None),
-    };
-    let n_ch = usize::from(spec.channels.max(1));
-    let samples = reader.len() as usize;
-    let mut bytes = vec![0u8; samples * width];
-    reader.into_inner().read_exact(&mut bytes).map_err(|e| WavError::Format {
-        path: path.to_path_buf(),
-        source: hound::Error::IoError(e),
-    })?;
-    // Decode and deinterleave in one pass, channel by channel (sequential writes).
-    let frame = n_ch * width;
-    let channels = (0..n_ch)
-        .map(|c| {
-            let at = bytes.chunks_exact(frame).map(|f| &f[c * width..(c + 1) * width]);
-            if width == 2 {
-                at.map(|b| f32::from(i16::from_le_bytes([b[0], b[1]])) / 32768.0).collect()
-            } else {
-                at.map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect()
-            }
-        })
-        .collect();
-    Ok(Some(channels))
 }
 
 /// Writes deinterleaved channels (all the same length, at least one) as a WAV file.

@@ -1,8 +1,9 @@
-//! WAV round trips (16/24-bit PCM, f32, several channels), WAV errors, and the geometry file.
+//! WAV round trips (16/24-bit PCM, f32, several channels), block-by-block reading, WAV errors, and
+//! the geometry file.
 
 use propsonar_sim::geometry::VehicleGeometry;
 use propsonar_sim::geometry_file::{parse_geometry, to_toml, GeometryFileError};
-use propsonar_sim::wav::{read_wav, write_wav, SampleFormat, WavError};
+use propsonar_sim::wav::{read_wav, write_wav, SampleFormat, WavError, WavStream};
 
 #[test]
 fn wav_round_trip_every_format_and_channel_count() {
@@ -42,6 +43,55 @@ fn wav_errors_are_typed() {
         write_wav(dir.path().join("x.wav"), 8000, &ragged, SampleFormat::Pcm16),
         Err(WavError::Shape { .. })
     ));
+}
+
+#[test]
+fn wav_stream_blocks_of_any_size_give_the_whole_file() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let data: Vec<Vec<f32>> = (0..3)
+        .map(|c| (0..2500).map(|i| ((i * (c + 2)) as f32 * 0.013).cos() * 0.8).collect())
+        .collect();
+    for format in [SampleFormat::Pcm16, SampleFormat::Pcm24, SampleFormat::Float32] {
+        let path = dir.path().join(format!("{format:?}.wav"));
+        write_wav(&path, 44_100, &data, format).expect("write");
+        let whole = read_wav(&path).expect("read");
+        for block_frames in [1usize, 7, 1000, 2500, 10_000] {
+            let mut stream = WavStream::open(&path).expect("open");
+            assert_eq!((stream.channels(), stream.frames()), (3, 2500));
+            let mut got = vec![Vec::new(); 3];
+            let mut block = Vec::new();
+            loop {
+                let n = stream.read_block(&mut block, block_frames).expect("block");
+                if n == 0 {
+                    break;
+                }
+                assert!(n <= block_frames);
+                assert!(block.iter().all(|c| c.len() == n));
+                got.iter_mut().zip(&block).for_each(|(g, b)| g.extend_from_slice(b));
+            }
+            assert_eq!(got, whole.channels, "{format:?} in blocks of {block_frames}");
+        }
+    }
+}
+
+#[test]
+fn wav_stream_reports_a_truncated_data_chunk() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let data = vec![vec![0.25f32; 4000]; 2];
+    // 16-bit (raw decoder) and 24-bit (hound's sample iterator) are read by different paths.
+    for format in [SampleFormat::Pcm16, SampleFormat::Pcm24] {
+        let path = dir.path().join(format!("cut-{format:?}.wav"));
+        write_wav(&path, 48_000, &data, format).expect("write");
+        let bytes = std::fs::read(&path).expect("read bytes");
+        std::fs::write(&path, &bytes[..bytes.len() - 3000]).expect("truncate");
+        assert!(matches!(read_wav(&path), Err(WavError::Format { .. })), "{format:?}");
+        let mut stream = WavStream::open(&path).expect("the header is intact");
+        let mut block = Vec::new();
+        let first = stream.read_block(&mut block, 1000).expect("the first block is whole");
+        assert_eq!(first, 1000);
+        let rest = (0..10).try_for_each(|_| stream.read_block(&mut block, 1000).map(|_| ()));
+        assert!(matches!(rest, Err(WavError::Format { .. })), "{format:?}: {rest:?}");
+    }
 }
 
 const DESIGN_EXAMPLE: &str = r#"

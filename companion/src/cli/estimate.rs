@@ -8,15 +8,17 @@ use std::path::{Path, PathBuf};
 
 use propsonar_dsp::{ConfigError, EstimatorConfig, Extraction, Geometry, Method};
 use propsonar_sim::geometry_file::load_geometry;
-use propsonar_sim::wav::read_wav;
+use propsonar_sim::wav::WavStream;
 
 use crate::cli::CliError;
-use crate::eval::run::{run_estimator, EstimateRun};
+use crate::eval::run::{EstimateRun, StreamingRun};
 use crate::eval::truth::Truth;
 use crate::plot::heatmap::{draw_heatmap, Overlay};
 
 /// CSV header of the output (DESIGN.md contract).
 pub const CSV_HEADER: &str = "time_s,distance_m,delay_s,quality";
+/// Frames of the WAV decoded per block (the file is streamed, never loaded whole).
+const READ_BLOCK_FRAMES: usize = 16_384;
 /// Files longer than this (s) get a progress bar when stderr is a terminal.
 const PROGRESS_MIN_DURATION_S: f64 = 20.0;
 /// The heatmap shows lags up to the echo of this much beyond the search range.
@@ -133,24 +135,25 @@ fn config_error(wav: &Path, sample_rate_hz: u32, e: ConfigError) -> CliError {
 
 /// Runs `propsonar estimate`.
 pub fn run(args: Args) -> Result<(), CliError> {
-    let wav = read_wav(&args.wav).map_err(CliError::input)?;
-    if wav.channels.len() < 2 {
+    let mut wav = WavStream::open(&args.wav).map_err(CliError::input)?;
+    if wav.channels() < 2 {
         return Err(CliError::input(format!(
             "{}: {} channel; estimate needs 2 (ch0 = front/wall-side mic, ch1 = rear)",
             args.wav.display(),
-            wav.channels.len()
+            wav.channels()
         )));
     }
-    if wav.channels.len() > 2 {
+    if wav.channels() > 2 {
         tracing::warn!(
             "{}: {} channels, using ch0 (front) and ch1 (rear)",
             args.wav.display(),
-            wav.channels.len()
+            wav.channels()
         );
     }
+    let sample_rate_hz = wav.sample_rate_hz();
     let geometry = load_dsp_geometry(args.geometry.as_deref())?;
-    let config = build_config(&args, wav.sample_rate_hz)?;
-    config.validate().map_err(|e| config_error(&args.wav, wav.sample_rate_hz, e))?;
+    let config = build_config(&args, sample_rate_hz)?;
+    config.validate().map_err(|e| config_error(&args.wav, sample_rate_hz, e))?;
     let truth = match &args.plot {
         Some(_) => Truth::load_for(&args.wav).map_err(CliError::input)?,
         None => None,
@@ -172,19 +175,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
             bar
         },
     );
-    let run = run_estimator(
-        &wav.channels[0],
-        &wav.channels[1],
-        &config,
-        &geometry,
-        heatmap_bins,
-        |done| {
-            if let Some(b) = &bar {
-                b.set_position(done as u64);
-            }
-        },
-    )
-    .map_err(|e| config_error(&args.wav, wav.sample_rate_hz, e))?;
+    let mut stream = StreamingRun::new(&config, &geometry, heatmap_bins)
+        .map_err(|e| config_error(&args.wav, sample_rate_hz, e))?;
+    let mut block = Vec::new();
+    while wav.read_block(&mut block, READ_BLOCK_FRAMES).map_err(CliError::input)? > 0 {
+        stream.push(&block[0], &block[1]);
+        if let Some(b) = &bar {
+            b.set_position(stream.frames_done() as u64);
+        }
+    }
+    let run = stream.finish();
     if let Some(b) = bar {
         b.finish_and_clear();
     }
