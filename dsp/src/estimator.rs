@@ -1,12 +1,12 @@
 //! The estimator: one frame per mic in, one `Estimate` out. Owns every buffer (fixed arrays sized by
-//! the `MAX_FRAME` const parameter, no heap) and runs window -> FFT -> averaged CSD -> beam or
+//! the `MAX_FRAME` const parameter, no heap) and runs FFT -> Hann window (on the bins) -> averaged CSD -> beam or
 //! channel spectrum -> delay series -> extraction. The steps' maths is documented where it happens.
 
 use num_complex::Complex32;
 
+use crate::beam::{self, BinCsd, DifferentialPhasors};
 use crate::config::{
     Averaging, ConfigError, EstimatorConfig, Extraction, FrameError, Method, PeakSignal, Steering,
-    Weighting,
 };
 use crate::extract::{self, Candidate, Decision, Tracker, MAX_CANDIDATES};
 use crate::fft::{Fft, MicroFft};
@@ -218,7 +218,9 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
             if frame.len() != n {
                 return Err(FrameError::Length { channel, expected: n, got: frame.len() });
             }
-            if let Some(index) = frame.iter().position(|v| !v.is_finite()) {
+            // A branch-free scan (it vectorises) first; the position only for a bad frame.
+            if frame.iter().fold(false, |bad, v| bad | !v.is_finite()) {
+                let index = frame.iter().position(|v| !v.is_finite()).unwrap_or(0);
                 return Err(FrameError::NonFinite { channel, index });
             }
         }
@@ -239,23 +241,39 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
         })
     }
 
-    /// Hann window (periodic, so the frames tile) into the work buffer and forward FFT.
-    fn windowed_fft(&mut self, frame: &[f32]) {
+    /// Forward FFT of a raw frame into the work buffer (the Hann window is applied on the bins).
+    fn frame_fft(&mut self, frame: &[f32]) {
         let n = self.plan.n;
-        let mut phasor = Phasor::new(0.0, core::f64::consts::TAU / n as f64);
-        for (out, &x) in self.time[..n].iter_mut().zip(frame) {
-            let window = 0.5 - 0.5 * phasor.next_value().re;
-            *out = x * window;
-        }
+        self.time[..n].copy_from_slice(frame);
         self.fft.forward(&mut self.time[..n]);
+    }
+
+    /// Bin k of the periodic-Hann-windowed frame from the unwindowed FFT in the work buffer:
+    /// w[m] = 1/2 - 1/4 e^{j 2 pi m / N} - 1/4 e^{-j 2 pi m / N}, so X_w[k] = X[k] / 2 - (X[k-1] +
+    /// X[k+1]) / 4, exactly. Three taps on the band bins instead of N window multiplies per frame
+    /// (the time-domain window was 11 % of `propsonar estimate`). Needs 1 <= k < n / 2 (the plan's
+    /// band guarantees it).
+    #[inline]
+    fn hann_bin(&self, k: usize) -> Complex32 {
+        let half = self.plan.half;
+        let at = |k: usize| match k {
+            0 => Complex32::new(self.time[0], 0.0),
+            k if k == half => Complex32::new(self.time[1], 0.0),
+            k => Complex32::new(self.time[2 * k], self.time[2 * k + 1]),
+        };
+        at(k) * 0.5 - (at(k - 1) + at(k + 1)) * 0.25
     }
 
     /// FFT of both mics and the per-bin 2x2 CSD X X^H of this frame, folded into the average.
     fn accumulate_csd(&mut self, front: &[f32], rear: &[f32]) {
         let (k_lo, nb) = (self.plan.k_lo, self.plan.band_bins);
-        self.windowed_fft(front);
-        self.bins[..2 * nb].copy_from_slice(&self.time[2 * k_lo..2 * (k_lo + nb)]);
-        self.windowed_fft(rear);
+        self.frame_fft(front);
+        for i in 0..nb {
+            let x = self.hann_bin(k_lo + i);
+            self.bins[2 * i] = x.re;
+            self.bins[2 * i + 1] = x.im;
+        }
+        self.frame_fft(rear);
 
         let frames = self.csd_frames_u32();
         let seen = self.frames_seen;
@@ -267,7 +285,7 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
         for i in 0..nb {
             let k = k_lo + i;
             let x1 = Complex32::new(self.bins[2 * i], self.bins[2 * i + 1]);
-            let x2 = Complex32::new(self.time[2 * k], self.time[2 * k + 1]);
+            let x2 = self.hann_bin(k);
             let s12 = x1 * x2.conj();
             let new = [x1.norm_sqr(), x2.norm_sqr(), s12.re, s12.im];
             let acc = self.acc_get(i);
@@ -357,62 +375,50 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
     }
 
     /// Beam cross-spectrum C = E[y_wall conj(y_prop)] = h^T R conj(q) from the averaged CSD R,
-    /// where y_wall = h . X looks at the wall and y_prop = q . X at the propellers.
+    /// where y_wall = h . X looks at the wall and y_prop = q . X at the propellers (crate::beam:
+    /// the closed form for differential beams, the general form for delay-and-sum).
     fn weigh_beam(&mut self) {
         let fs = self.config.sample_rate_hz;
         let plan = &self.plan;
         let (k_lo, nb) = (plan.k_lo, plan.band_bins);
         let bin_rad = core::f64::consts::TAU * f64::from(fs) / plan.n as f64;
         // a_m(dir) = e^{j w p_m . dir / c}: a plane wave from `dir` reaches mic m earlier by p.dir/c.
+        // A product of such phasors is the phasor of the summed delays.
         let phasor = |tau_s: f32| {
             let step = bin_rad * f64::from(tau_s);
             Phasor::new(step * k_lo as f64, step)
         };
-        let (mut a1u, mut a2u) = (phasor(plan.tau_wall_s[0]), phasor(plan.tau_wall_s[1]));
-        let (mut a1v, mut a2v) = (phasor(plan.tau_prop_s[0]), phasor(plan.tau_prop_s[1]));
+        let ([tu1, tu2], [tv1, tv2]) = (plan.tau_wall_s, plan.tau_prop_s);
         let eps2 = plan.compensation_eps2;
-        let steering = self.config.steering;
         let weighting = self.config.weighting;
+        let differential = self.config.steering == Steering::Differential;
+        // Differential: P, Q, Wv, Wu of crate::beam. Delay-and-sum: a1(u), a2(u), a1(v), a2(v).
+        let mut phasors = if differential {
+            [phasor(tv2 - tu2), phasor(tv1 - tu1), phasor(tv2 - tv1), phasor(tu2 - tu1)]
+        } else {
+            [phasor(tu1), phasor(tu2), phasor(tv1), phasor(tv2)]
+        };
         for i in 0..nb {
-            let (au1, au2) = (a1u.next_value(), a2u.next_value());
-            let (av1, av2) = (a1v.next_value(), a2v.next_value());
-            let (h1, h2, q1, q2) = match steering {
-                Steering::Differential => {
-                    // y = a2(null) X1 - a1(null) X2 cancels a wave from the null direction; its
-                    // response g to the look direction is divided out (regularised: the gain
-                    // never exceeds max_compensation_gain_db where g -> 0 at low frequency and
-                    // at c / (2 spacing)).
-                    let g_wall = av2 * au1 - av1 * au2;
-                    let c_wall = g_wall.conj() / (g_wall.norm_sqr() + eps2);
-                    let g_prop = -g_wall;
-                    let c_prop = g_prop.conj() / (g_prop.norm_sqr() + eps2);
-                    (av2 * c_wall, -av1 * c_wall, au2 * c_prop, -au1 * c_prop)
-                }
-                Steering::DelayAndSum => {
-                    (au1.conj() * 0.5, au2.conj() * 0.5, av1.conj() * 0.5, av2.conj() * 0.5)
-                }
+            let [a, b, c, d] = phasors.each_mut().map(|p| p.next_value());
+            let r = BinCsd {
+                s11: self.auto[2 * i],
+                s22: self.auto[2 * i + 1],
+                s12: Complex32::new(self.cross[2 * i], self.cross[2 * i + 1]),
             };
-            let s11 = self.auto[2 * i];
-            let s22 = self.auto[2 * i + 1];
-            let s12 = Complex32::new(self.cross[2 * i], self.cross[2 * i + 1]);
-            let c = h1 * q1.conj() * s11
-                + h2 * q2.conj() * s22
-                + h1 * q2.conj() * s12
-                + h2 * q1.conj() * s12.conj();
-            let den = match weighting {
-                Weighting::Trace => s11 + s22,
-                Weighting::Phat => libm::sqrtf(c.norm_sqr()),
-                Weighting::Scot => {
-                    let pw =
-                        h1.norm_sqr() * s11 + h2.norm_sqr() * s22 + 2.0 * (h1 * h2.conj() * s12).re;
-                    let pp =
-                        q1.norm_sqr() * s11 + q2.norm_sqr() * s22 + 2.0 * (q1 * q2.conj() * s12).re;
-                    libm::sqrtf((pw * pp).max(0.0))
-                }
+            let value = if differential {
+                beam::differential(
+                    DifferentialPhasors { p: a, q: b, wv: c, wu: d },
+                    r,
+                    weighting,
+                    eps2,
+                )
+            } else {
+                let half = 0.5;
+                let (h, q) =
+                    ([a.conj() * half, b.conj() * half], [c.conj() * half, d.conj() * half]);
+                beam::general(h, q, r, weighting)
             };
-            let w = self.window[i];
-            let value =
-                if den > f32::MIN_POSITIVE { c * (w / den) } else { Complex32::new(0.0, 0.0) };
+            let value = value.map_or(Complex32::new(0.0, 0.0), |v| v * self.window[i]);
             let ok = value.re.is_finite() && value.im.is_finite();
             self.bins[2 * i] = if ok { value.re } else { 0.0 };
             self.bins[2 * i + 1] = if ok { value.im } else { 0.0 };

@@ -17,6 +17,7 @@
 #![cfg_attr(not(test), no_std)]
 #![deny(unsafe_code)]
 
+mod beam;
 pub mod config;
 pub mod estimator;
 mod extract;

@@ -1,5 +1,5 @@
 //! Unit phasors e^{j(start + k step)} for k = 0, 1, ... by complex rotation, re-anchored from an
-//! exact f64 sin/cos every few steps so the error stays at f32 rounding. Used for the Hann window,
+//! exact f64 sin/cos every few steps so the error stays at f32 rounding. Used for the
 //! FFT twiddles, steering vectors and band-limited peak evaluation (no tables in the state).
 
 use num_complex::Complex32;
