@@ -2,11 +2,7 @@
 # Renders the scenes of the reference-null experiment and runs scripts/analysis/reference_nulls.py
 # and weightings.py (need python3-numpy); writes docs/results/eval-reference-nulls.md.
 set -euo pipefail
-cd "$(dirname "$0")/../.."
-cargo build --release --quiet -p propsonar
-BIN="${CARGO_TARGET_DIR:-target}/release/propsonar"
-WORK="$(mktemp -d)"
-trap 'rm -rf "$WORK"' EXIT
+source "$(dirname "$0")/common.sh"
 args=()
 for spec in "ambient recorded 1.0" "ambient white 0.5" "snr20 recorded 1.0" "snr20 recorded 2.0" \
             "snr10 recorded 0.6" "snr10 recorded 1.0" "snr0 recorded 0.3" "snr0 white 1.0" \

@@ -44,6 +44,13 @@ pub fn beam_designs() -> Vec<(String, EstimatorConfig)> {
         EstimatorConfig { propeller_direction: geometry().propeller_direction(), ..base() },
     ));
     v.push(("averaging=boxcar".into(), EstimatorConfig { averaging: Averaging::Boxcar, ..base() }));
+    // The band's low edge: the pink ambient's echo owns the low bins (eval-band-low.md).
+    for low_hz in [1000.0, 2000.0] {
+        v.push((
+            format!("band={}-{}kHz", low_hz / 1000.0, base().band_high_hz / 1000.0),
+            EstimatorConfig { band_low_hz: low_hz, ..base() },
+        ));
+    }
     v.push((
         "compensation=10dB".into(),
         EstimatorConfig { max_compensation_gain_db: 10.0, ..base() },
