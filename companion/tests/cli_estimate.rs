@@ -159,6 +159,14 @@ fn estimate_rejects_bad_input_with_exit_code_2() {
     // Geometry files with a missing, a wrong and an unknown field.
     let good =
         simulate(d, "ok.wav", &["--distance", "0.5", "--duration", "1", "--source", "white"]);
+    // A data chunk cut short: the file is streamed, so the error comes mid-file, and still
+    // nothing is written before it.
+    let cut = d.join("cut.wav");
+    let bytes = std::fs::read(&good).expect("read");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).expect("write");
+    let out = propsonar(&["estimate", &cut.display().to_string()]);
+    assert_input_error(&out, "cut.wav");
+    assert!(out.stdout.is_empty(), "no partial output: {}", String::from_utf8_lossy(&out.stdout));
     let geometry = |name: &str, text: &str| {
         let p = d.join(name);
         std::fs::write(&p, text).expect("write");
