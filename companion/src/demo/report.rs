@@ -369,39 +369,24 @@ numbers are means over the three runs (metrics.json). Controller: the default `t
     let beam_si = m.sine.get("beam");
     let _ = writeln!(s, "\n## Targets (issue 7, SITL)\n");
     let _ = writeln!(s, "| Target | Measured | |\n|---|---|---|");
+    // (target, measured, limit, unit, format): measured <= limit meets it.
+    type Row = (&'static str, f64, f64, &'static str, fn(f64) -> String);
+    let mut rows: Vec<Row> = Vec::new();
     if let Some(b) = beam_sq {
-        let _ = writeln!(
-            s,
-            "| beam square SS error <= 10 mm | {} mm | {} |",
-            f1(b.ss_error_mm),
-            check(b.ss_error_mm <= 10.0)
-        );
-        let _ = writeln!(
-            s,
-            "| beam square overshoot <= 20 % | {} % | {} |",
-            f1(b.overshoot_pct),
-            check(b.overshoot_pct <= 20.0)
-        );
-        let _ = writeln!(
-            s,
-            "| beam square rise time <= 4.6 s | {} s | {} |",
-            f2(b.rise_time_s),
-            check(b.rise_time_s <= 4.6)
-        );
+        rows.extend([
+            ("beam square SS error <= 10 mm", b.ss_error_mm, 10.0, "mm", f1 as fn(f64) -> String),
+            ("beam square overshoot <= 20 %", b.overshoot_pct, 20.0, "%", f1),
+            ("beam square rise time <= 4.6 s", b.rise_time_s, 4.6, "s", f2),
+        ]);
     }
     if let Some(b) = beam_si {
-        let _ = writeln!(
-            s,
-            "| beam sine avg error <= 7.7 mm | {} mm | {} |",
-            f1(b.avg_error_mm),
-            check(b.avg_error_mm <= 7.7)
-        );
-        let _ = writeln!(
-            s,
-            "| beam sine max error <= 25 mm | {} mm | {} |",
-            f1(b.max_error_mm),
-            check(b.max_error_mm <= 25.0)
-        );
+        rows.extend([
+            ("beam sine avg error <= 7.7 mm", b.avg_error_mm, 7.7, "mm", f1 as fn(f64) -> String),
+            ("beam sine max error <= 25 mm", b.max_error_mm, 25.0, "mm", f1),
+        ]);
+    }
+    for (target, value, limit, unit, format) in rows {
+        let _ = writeln!(s, "| {target} | {} {unit} | {} |", format(value), check(value <= limit));
     }
     for (label, beam, channel) in [
         ("tracked extraction (dsp default)", "beam", "channel"),
