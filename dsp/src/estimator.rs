@@ -1,6 +1,7 @@
 //! The estimator: one frame per mic in, one `Estimate` out. Owns every buffer (fixed arrays sized by
-//! the `MAX_FRAME` const parameter, no heap) and runs FFT -> Hann window (on the bins) -> averaged CSD -> beam or
-//! channel spectrum -> delay series -> extraction. The steps' maths is documented where it happens.
+//! the `MAX_FRAME` const parameter, no heap) and runs FFT -> Hann window (on the bins) -> averaged
+//! CSD -> beam or channel spectrum -> delay series -> extraction. The steps' maths is documented
+//! where it happens.
 
 use num_complex::Complex32;
 
@@ -413,9 +414,8 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
                     eps2,
                 )
             } else {
-                let half = 0.5;
-                let (h, q) =
-                    ([a.conj() * half, b.conj() * half], [c.conj() * half, d.conj() * half]);
+                // Delay-and-sum: h = conj(a(u)) / 2, q = conj(a(v)) / 2.
+                let (h, q) = ([a.conj() * 0.5, b.conj() * 0.5], [c.conj() * 0.5, d.conj() * 0.5]);
                 beam::general(h, q, r, weighting)
             };
             let value = value.map_or(Complex32::new(0.0, 0.0), |v| v * self.window[i]);

@@ -8,7 +8,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 target_dir="${CARGO_TARGET_DIR:-$PWD/target}"
-cargo test --workspace --no-run --quiet 2>/dev/null || cargo test --workspace --no-run
+cargo test --workspace --no-run --quiet
 export PROPSONAR_BIN="$target_dir/debug/propsonar"
 export PROPSONAR_DIALECT_FRAMES="$target_dir/debug/examples/frames"
 for exe in "$PROPSONAR_BIN" "$PROPSONAR_DIALECT_FRAMES"; do

@@ -92,7 +92,10 @@ pub enum WavError {
 pub fn read_wav(path: impl AsRef<Path>) -> Result<Wav, WavError> {
     let mut stream = WavStream::open(path)?;
     let n_ch = stream.channels();
-    let mut channels = vec![Vec::with_capacity(stream.frames()); n_ch];
+    // Reserve what the header announces, up to a bound: a corrupt header cannot demand gigabytes
+    // before the short data chunk is found (a Format error).
+    let reserve = stream.frames().min(MAX_RESERVE_FRAMES);
+    let mut channels = vec![Vec::with_capacity(reserve); n_ch];
     let mut block = vec![Vec::new(); n_ch];
     while stream.read_block(&mut block, STREAM_BLOCK_FRAMES)? > 0 {
         for (all, part) in channels.iter_mut().zip(&block) {
@@ -104,6 +107,8 @@ pub fn read_wav(path: impl AsRef<Path>) -> Result<Wav, WavError> {
 
 /// Frames [`read_wav`] decodes per block (64 KiB of 16-bit stereo).
 const STREAM_BLOCK_FRAMES: usize = 16_384;
+/// Most frames [`read_wav`] reserves up front from the header (~95 s at 44.1 kHz); longer files grow.
+const MAX_RESERVE_FRAMES: usize = 1 << 22;
 
 type FileReader = hound::WavReader<std::io::BufReader<std::fs::File>>;
 

@@ -94,6 +94,20 @@ fn wav_stream_reports_a_truncated_data_chunk() {
     }
 }
 
+#[test]
+fn wav_header_claiming_more_data_than_the_file_holds_is_a_format_error() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("liar.wav");
+    write_wav(&path, 48_000, &[vec![0.5f32; 100], vec![0.5f32; 100]], SampleFormat::Pcm16)
+        .expect("write");
+    let mut bytes = std::fs::read(&path).expect("read bytes");
+    // The data chunk's size field (canonical 44-byte header: "data" at 36, size at 40).
+    assert_eq!(&bytes[36..40], b"data");
+    bytes[40..44].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
+    std::fs::write(&path, &bytes).expect("write liar");
+    assert!(matches!(read_wav(&path), Err(WavError::Format { .. })));
+}
+
 const DESIGN_EXAMPLE: &str = r#"
 sound_speed_m_s = 343.0
 mics = [[0.0075, 0.0, 0.0], [-0.0075, 0.0, 0.0]]   # ch0 = front (wall side), ch1 = rear

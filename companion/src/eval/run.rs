@@ -72,7 +72,6 @@ pub fn run_estimator(
 #[derive(Debug)]
 pub struct StreamingRun {
     sink: FrameSink,
-    frame_len: usize,
     hop: usize,
     /// Unconsumed samples; `front[0]` and `rear[0]` are absolute sample `buffer_start`.
     front: Vec<f32>,
@@ -91,7 +90,6 @@ impl StreamingRun {
     ) -> Result<Self, ConfigError> {
         Ok(Self {
             sink: FrameSink::new(config, geometry, heatmap_bins)?,
-            frame_len: config.frame_len,
             hop: config.hop_len.max(1),
             front: Vec::new(),
             rear: Vec::new(),
@@ -106,7 +104,7 @@ impl StreamingRun {
         self.front.extend_from_slice(front);
         self.rear.extend_from_slice(rear);
         let available = self.front.len().min(self.rear.len());
-        let n = self.frame_len;
+        let n = self.sink.frame_len;
         while self.next_start + n <= self.buffer_start + available {
             let at = self.next_start - self.buffer_start;
             self.sink.process(&self.front[at..at + n], &self.rear[at..at + n], self.next_start);
