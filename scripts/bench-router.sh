@@ -1,18 +1,18 @@
 #!/usr/bin/env bash
-# UDP -> UDP forwarding through the router on loopback (companion/benches/router_udp.rs):
+# UDP -> UDP forwarding through the router on loopback (router/benches/router_udp.rs):
 # frames/s at saturation, p50/p99 latency at 1k and 10k frames/s, and plain loopback UDP as a
 # baseline. Writes docs/results/router-bench.md. Takes about a minute after the release build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=docs/results/router-bench.md
-cargo bench --quiet -p propsonar --bench router_udp --no-run
+cargo bench --quiet -p propsonar-router --features tokio --bench router_udp --no-run
 load="$(cut -d' ' -f1-3 /proc/loadavg)"
-table="$(cargo bench --quiet -p propsonar --bench router_udp)"
+table="$(cargo bench --quiet -p propsonar-router --features tokio --bench router_udp)"
 mkdir -p "$(dirname "$out")"
 {
     echo "# Router benchmark: UDP -> UDP forwarding on loopback"
     echo
-    echo "Command: \`scripts/bench-router.sh\` (runs \`cargo bench -p propsonar --bench router_udp\`)."
+    echo "Command: \`scripts/bench-router.sh\` (runs \`cargo bench -p propsonar-router --features tokio --bench router_udp\`)."
     echo "Machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//'),"
     echo "$(uname -sr); run on $(date -u +%Y-%m-%d), load average before the run: $load."
     echo "Other processes on the machine compete for the two cores: a high load average means the"

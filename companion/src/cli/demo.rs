@@ -4,7 +4,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use super::CliError;
-use crate::demo::run_demo;
+use propsonar_eval::demo::run_demo;
 
 /// Closed-loop wall hold in SITL: square and sine tests, rangefinder/beam/channel, three runs each.
 #[derive(Debug, clap::Args)]

@@ -11,9 +11,9 @@ use propsonar_sim::geometry_file::load_geometry;
 use propsonar_sim::wav::WavStream;
 
 use crate::cli::CliError;
-use crate::eval::run::{EstimateRun, StreamingRun};
-use crate::eval::truth::Truth;
-use crate::plot::heatmap::{draw_heatmap, Overlay};
+use propsonar_eval::accuracy::run::{EstimateRun, StreamingRun};
+use propsonar_eval::accuracy::truth::Truth;
+use propsonar_eval::plot::heatmap::{draw_heatmap, Overlay};
 
 /// CSV header of the output (DESIGN.md contract).
 pub const CSV_HEADER: &str = "time_s,distance_m,delay_s,quality";

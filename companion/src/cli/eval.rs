@@ -8,18 +8,20 @@ use std::time::Instant;
 use propsonar_dsp::EstimatorConfig;
 
 use crate::cli::CliError;
-use crate::eval::conditions::CONDITIONS;
-use crate::eval::heatmaps::{ramp_heatmaps, ramp_share, RAMP_FROM_M, RAMP_TO_M};
-use crate::eval::matrix::{reaches, rows_csv, run_matrix, MatrixRow, MatrixSpec, Reach};
-use crate::eval::paper_figure::{draw_paper_figure, run_paper_cases};
-use crate::eval::parallel::par_map;
-use crate::eval::report::{
+use propsonar_eval::accuracy::conditions::CONDITIONS;
+use propsonar_eval::accuracy::heatmaps::{ramp_heatmaps, ramp_share, RAMP_FROM_M, RAMP_TO_M};
+use propsonar_eval::accuracy::matrix::{
+    reaches, rows_csv, run_matrix, MatrixRow, MatrixSpec, Reach,
+};
+use propsonar_eval::accuracy::paper_figure::{draw_paper_figure, run_paper_cases};
+use propsonar_eval::accuracy::parallel::par_map;
+use propsonar_eval::accuracy::report::{
     distance_table, draw_distance_figure, draw_step_figure, fmt_reach, paper_table, reach_table,
 };
-use crate::eval::scenes::{config, method_label, METHODS, SOURCES};
-use crate::eval::stats::{REACH_FROM_M, REACH_SHARE, TOLERANCE_M};
-use crate::eval::step::{run_step, StepRun, STEP_AT_S, STEP_FROM_M, STEP_TO_M};
-use crate::eval::variants::{beam_designs, rate_hz, window_s, windows};
+use propsonar_eval::accuracy::scenes::{config, method_label, METHODS, SOURCES};
+use propsonar_eval::accuracy::stats::{REACH_FROM_M, REACH_SHARE, TOLERANCE_M};
+use propsonar_eval::accuracy::step::{run_step, StepRun, STEP_AT_S, STEP_FROM_M, STEP_TO_M};
+use propsonar_eval::accuracy::variants::{beam_designs, rate_hz, window_s, windows};
 
 /// Distances of the full distance test (issue 3: 0.04 to 2.0 m).
 const FULL_DISTANCES_M: [f64; 19] = [

@@ -5,11 +5,11 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use super::{parse_links, CliError, InputContext};
-use crate::control::autopilot_session::SessionConfig;
-use crate::control::{ControlLaw, ControllerConfig, OutputKind};
-use crate::mission::companion::{CompanionCore, Feedback};
-use crate::mission::{write_csv, Mission, RunnerState};
-use crate::sitl::realtime::drive;
+use propsonar_autopilot::companion::{CompanionCore, Feedback};
+use propsonar_autopilot::session::SessionConfig;
+use propsonar_control::mission::{write_csv, Mission, RunnerState};
+use propsonar_control::{ControlLaw, ControllerConfig, OutputKind};
+use propsonar_router::node::drive;
 
 /// Control tick period (s): 20 Hz, above PX4's 10 Hz streaming need.
 const TICK: Duration = Duration::from_millis(50);
@@ -34,7 +34,7 @@ pub struct Args {
     #[arg(long, default_value = "acoustic")]
     pub feedback: Feedback,
     /// Closest wall distance ever commanded (m).
-    #[arg(long, default_value_t = crate::control::config::MIN_WALL_DISTANCE_M)]
+    #[arg(long, default_value_t = propsonar_control::config::MIN_WALL_DISTANCE_M)]
     pub min_distance: f64,
     /// Our system id (the vehicle's).
     #[arg(long, default_value_t = 1)]

@@ -11,7 +11,7 @@ pub mod run;
 pub mod simulate;
 pub mod sitl;
 
-use crate::link::LinkSpec;
+use propsonar_router::link::LinkSpec;
 use std::process::ExitCode;
 
 /// What a subcommand can fail with; decides the exit code.
@@ -69,17 +69,20 @@ pub(crate) fn parse_links(links: &[String]) -> Result<Vec<LinkSpec>, CliError> {
 pub(crate) async fn router_with_internal_link(
     specs: Vec<LinkSpec>,
     name: &str,
-) -> Result<(crate::router::Router, crate::router::InternalLink), CliError> {
-    use crate::router::{Router, RouterOptions, ServiceOptions};
+) -> Result<(propsonar_router::Router, propsonar_router::InternalLink), CliError> {
+    use propsonar_router::{Router, RouterOptions, ServiceOptions};
     let router = Router::spawn(ServiceOptions {
         routing: RouterOptions::default(),
         status_interval: std::time::Duration::ZERO,
         tlog: None,
     });
     for spec in specs {
-        crate::link::start(crate::link::LinkConfig::new(spec), router.handle())
-            .await
-            .map_err(|e| CliError::Input(e.into()))?;
+        propsonar_router::link::start(
+            propsonar_router::link::LinkConfig::new(spec),
+            router.handle(),
+        )
+        .await
+        .map_err(|e| CliError::Input(e.into()))?;
     }
     let internal = router.add_internal_link(name).await.map_err(|e| CliError::Runtime(e.into()))?;
     Ok((router, internal))

@@ -7,10 +7,10 @@ use std::time::Duration;
 use tokio::task::JoinHandle;
 
 use super::{CliError, InputContext};
-use crate::config::{seconds, RunConfig};
-use crate::link::{self, LinkConfig, LinkSpec};
-use crate::router::{Router, ServiceOptions};
-use crate::tlog::TlogWriter;
+use propsonar_router::config::{seconds, RunConfig};
+use propsonar_router::link::{self, LinkConfig, LinkSpec};
+use propsonar_router::tlog::TlogWriter;
+use propsonar_router::{Router, ServiceOptions};
 
 /// Tokio worker threads: links only move bytes, the router is one task; two match the target boards.
 const WORKER_THREADS: usize = 2;
@@ -143,7 +143,11 @@ pub async fn start(plan: &Plan) -> Result<Running, CliError> {
     if let (true, Some(period)) = (heartbeat.enabled, heartbeat.period()) {
         let internal =
             router.add_internal_link("heartbeat").await.map_err(|e| CliError::Runtime(e.into()))?;
-        tasks.push(tokio::spawn(crate::heartbeat::run(internal, heartbeat.clone(), period)));
+        tasks.push(tokio::spawn(propsonar_router::heartbeat::run(
+            internal,
+            heartbeat.clone(),
+            period,
+        )));
     }
     Ok(Running { router, tasks })
 }

@@ -9,8 +9,8 @@ use propsonar_sim::wav::{write_wav, SampleFormat};
 use propsonar_sim::{Motion, Simulator, VehicleGeometry};
 
 use crate::cli::CliError;
-use crate::eval::conditions::{apply_noise_spec, parse_sound};
-use crate::eval::truth::{truth_path_for, Truth};
+use propsonar_eval::accuracy::conditions::{apply_noise_spec, parse_sound};
+use propsonar_eval::accuracy::truth::{truth_path_for, Truth};
 
 /// Samples rendered per block.
 const BLOCK: usize = 4096;

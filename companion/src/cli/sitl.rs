@@ -7,14 +7,14 @@ use std::time::Duration;
 use propsonar_dsp::Method;
 
 use super::{parse_links, CliError};
-use crate::control::autopilot_modes::Flavour;
-use crate::sitl::acoustic_sensor::{AcousticNoise, AcousticSensor};
-use crate::sitl::mock_autopilot::MockAutopilot;
-use crate::sitl::nodes::{SensorOnlyNode, SensorSlot, SitlNode};
-use crate::sitl::realtime::{drive, Component};
-use crate::sitl::sensor::{RangefinderSensor, WallSensor};
-use crate::sitl::vehicle::{Vehicle, VehicleParams};
-use crate::sitl::world::{ACOUSTIC_COMPONENT_ID, RANGEFINDER_COMPONENT_ID};
+use propsonar_autopilot::modes::Flavour;
+use propsonar_router::node::{drive, Component};
+use propsonar_sitl::acoustic_sensor::{AcousticNoise, AcousticSensor};
+use propsonar_sitl::mock_autopilot::MockAutopilot;
+use propsonar_sitl::nodes::{SensorOnlyNode, SensorSlot, SitlNode};
+use propsonar_sitl::sensor::{RangefinderSensor, WallSensor};
+use propsonar_sitl::vehicle::{Vehicle, VehicleParams};
+use propsonar_sitl::world::{ACOUSTIC_COMPONENT_ID, RANGEFINDER_COMPONENT_ID};
 
 /// Simulation tick (s): 5 ms keeps sensor frames (46 ms) and streams (50 ms) on time.
 const TICK: Duration = Duration::from_millis(5);

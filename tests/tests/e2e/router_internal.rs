@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use propsonar::router::{InternalLink, Router, RouterOptions, ServiceOptions};
+use propsonar_router::{InternalLink, Router, RouterOptions, ServiceOptions};
 use propsonar_tests::{command, heartbeat, TIMEOUT};
 use tokio::time::timeout;
 

@@ -3,8 +3,8 @@
 
 use std::time::Duration;
 
-use propsonar::link::{self, LinkConfig, LinkSpec};
-use propsonar::router::{InternalLink, Router, RouterHandle, RouterOptions, ServiceOptions};
+use propsonar_router::link::{self, LinkConfig, LinkSpec};
+use propsonar_router::{InternalLink, Router, RouterHandle, RouterOptions, ServiceOptions};
 use propsonar_tests::{distance, free_udp_port, heartbeat, loopback, TIMEOUT};
 use tokio::net::UdpSocket;
 use tokio::time::timeout;

@@ -4,21 +4,21 @@
 
 use std::time::Duration;
 
-use propsonar::control::autopilot_modes::{companion_custom_mode, hold_custom_mode, Flavour};
-use propsonar::control::autopilot_session::SessionConfig;
-use propsonar::control::ControllerConfig;
-use propsonar::link::{self, LinkConfig, LinkSpec};
-use propsonar::mission::companion::{CompanionCore, Feedback};
-use propsonar::mission::{Mission, RunnerState};
-use propsonar::router::{Router, RouterOptions, ServiceOptions};
-use propsonar::sitl::acoustic_sensor::{AcousticNoise, AcousticSensor};
-use propsonar::sitl::mock_autopilot::MockAutopilot;
-use propsonar::sitl::nodes::{SensorSlot, SitlNode};
-use propsonar::sitl::realtime::drive;
-use propsonar::sitl::sensor::RangefinderSensor;
-use propsonar::sitl::vehicle::{Vehicle, VehicleParams};
-use propsonar::sitl::world::{ACOUSTIC_COMPONENT_ID, RANGEFINDER_COMPONENT_ID};
+use propsonar_autopilot::companion::{CompanionCore, Feedback};
+use propsonar_autopilot::modes::{companion_custom_mode, hold_custom_mode, Flavour};
+use propsonar_autopilot::session::SessionConfig;
+use propsonar_control::mission::{Mission, RunnerState};
+use propsonar_control::ControllerConfig;
 use propsonar_dsp::Method;
+use propsonar_router::link::{self, LinkConfig, LinkSpec};
+use propsonar_router::node::drive;
+use propsonar_router::{Router, RouterOptions, ServiceOptions};
+use propsonar_sitl::acoustic_sensor::{AcousticNoise, AcousticSensor};
+use propsonar_sitl::mock_autopilot::MockAutopilot;
+use propsonar_sitl::nodes::{SensorSlot, SitlNode};
+use propsonar_sitl::sensor::RangefinderSensor;
+use propsonar_sitl::vehicle::{Vehicle, VehicleParams};
+use propsonar_sitl::world::{ACOUSTIC_COMPONENT_ID, RANGEFINDER_COMPONENT_ID};
 use propsonar_tests::{free_udp_port, loopback};
 
 const MISSION: &str = r#"

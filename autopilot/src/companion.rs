@@ -1,0 +1,165 @@
+//! The companion's whole wall-hold job, sans-IO: the autopilot session (MAVLink edge) and the
+//! mission runner (controller + log) wired together. Frames in, frames out, ticks from the caller.
+
+use propsonar_dialect::propsonar::MavMessage;
+use propsonar_dialect::MavHeader;
+
+use crate::session::{AutopilotSession, Handshake, Observation, SessionConfig};
+use propsonar_control::{ConfigError, ControllerConfig};
+
+use propsonar_control::mission::runner::{MissionRunner, RunnerState};
+use propsonar_control::mission::segments::Mission;
+
+/// Which DISTANCE_SENSOR feeds the controller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Feedback {
+    /// The acoustic sensor (type ULTRASOUND or anything not a laser).
+    Acoustic,
+    /// The optical rangefinder (type LASER), the paper's baseline.
+    Rangefinder,
+}
+
+impl std::str::FromStr for Feedback {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "acoustic" => Ok(Feedback::Acoustic),
+            "rangefinder" => Ok(Feedback::Rangefinder),
+            other => Err(format!("unknown feedback {other:?} (acoustic, rangefinder)")),
+        }
+    }
+}
+
+/// Session + runner.
+#[derive(Debug)]
+pub struct CompanionCore {
+    session: AutopilotSession,
+    runner: MissionRunner,
+    feedback: Feedback,
+    have_position: bool,
+    have_yaw: bool,
+    started: bool,
+    released: bool,
+}
+
+impl CompanionCore {
+    pub fn new(
+        mission: Mission,
+        controller: ControllerConfig,
+        session: SessionConfig,
+        feedback: Feedback,
+    ) -> Result<Self, ConfigError> {
+        Ok(CompanionCore {
+            session: AutopilotSession::new(session),
+            runner: MissionRunner::new(mission, controller)?,
+            feedback,
+            have_position: false,
+            have_yaw: false,
+            started: false,
+            released: false,
+        })
+    }
+
+    pub fn runner(&self) -> &MissionRunner {
+        &self.runner
+    }
+
+    pub fn runner_mut(&mut self) -> &mut MissionRunner {
+        &mut self.runner
+    }
+
+    pub fn session(&self) -> &AutopilotSession {
+        &self.session
+    }
+
+    /// True once the mission finished or aborted and the hand-back was sent.
+    pub fn done(&self) -> bool {
+        self.released
+    }
+
+    /// A frame from the link.
+    pub fn handle_message(&mut self, now_s: f64, header: &MavHeader, message: &MavMessage) {
+        let Some(obs) = self.session.handle_message(now_s, header, message) else { return };
+        match obs {
+            Observation::Status(s) => self.runner.handle_status(now_s, s),
+            Observation::Position(p) => {
+                self.have_position = true;
+                self.runner.handle_position(now_s, p);
+            }
+            Observation::Yaw(y) => {
+                self.have_yaw = true;
+                self.runner.handle_attitude(now_s, y);
+            }
+            Observation::Range { sample, optical } => {
+                if optical && sample.quality > 1 {
+                    self.runner.handle_rangefinder(now_s, sample.distance_m);
+                }
+                let wanted = match self.feedback {
+                    Feedback::Rangefinder => optical,
+                    Feedback::Acoustic => !optical,
+                };
+                if wanted {
+                    self.runner.handle_range(now_s, sample);
+                }
+            }
+            Observation::CommandResult { .. } => {}
+        }
+    }
+
+    /// One control tick (call at the control rate). `truth_m`: the true wall distance if known.
+    pub fn tick(&mut self, now_s: f64, truth_m: Option<f64>) {
+        if !self.started && self.session.flavour().is_some() && self.have_position && self.have_yaw
+        {
+            self.started = true;
+            self.runner.start(now_s);
+            self.session.engage(now_s);
+        }
+        if let Handshake::Failed(why) = self.session.handshake() {
+            if !self.released {
+                tracing::warn!("engaging failed: {why}");
+                self.runner.controller_mut().stop(now_s);
+            }
+        }
+        if self.started {
+            if let Some(sp) = self.runner.tick(now_s, truth_m) {
+                if !self.released {
+                    self.session.send_setpoint(now_s, &sp);
+                }
+            }
+        }
+        let over = matches!(self.runner.state(), RunnerState::Finished | RunnerState::Aborted(_))
+            || matches!(self.session.handshake(), Handshake::Failed(_));
+        if over && !self.released {
+            self.released = true;
+            self.session.stop_streaming();
+            if self.runner.state() == RunnerState::Finished {
+                self.session.release(now_s);
+            }
+        }
+        self.session.poll(now_s);
+    }
+
+    pub fn poll_transmit(&mut self) -> Option<MavMessage> {
+        self.session.poll_transmit()
+    }
+}
+
+impl propsonar_router::node::Component for CompanionCore {
+    fn handle_message(&mut self, now_s: f64, header: &MavHeader, message: &MavMessage) {
+        CompanionCore::handle_message(self, now_s, header, message);
+    }
+
+    fn tick(&mut self, now_s: f64) {
+        CompanionCore::tick(self, now_s, None);
+    }
+
+    fn poll_transmit(&mut self) -> Option<((u8, u8), MavMessage)> {
+        let c = self.session.config();
+        let id = (c.system_id, c.component_id);
+        self.session.poll_transmit().map(|m| (id, m))
+    }
+
+    fn done(&self) -> bool {
+        self.released
+    }
+}

@@ -1,0 +1,646 @@
+//! The controller's MAVLink edge, sans-IO: learns the autopilot and its flavour from HEARTBEAT,
+//! turns frames into controller inputs, turns setpoints into SET_POSITION_TARGET_LOCAL_NED the way
+//! each flavour accepts them, and runs the mode/arm handshake with COMMAND_LONG, COMMAND_ACK and
+//! retries.
+//!
+//! ArduPilot GUIDED: BODY_OFFSET_NED position targets (default) or BODY_NED velocity targets; sent
+//! when the controller has one (a repeated body offset would move the vehicle again). PX4
+//! OFFBOARD: LOCAL_NED position targets streamed at `px4_stream_rate_hz` (>= 10 Hz), for at least
+//! `px4_prestream_s` (>= 1 s) before DO_SET_MODE OFFBOARD is sent.
+
+use std::collections::VecDeque;
+
+use propsonar_dialect::propsonar::{
+    MavAutopilot, MavCmd, MavDistanceSensor, MavFrame, MavMessage, MavModeFlag, MavResult,
+    MavSensorOrientation, MavState, MavType, PositionTargetTypemask as Mask, COMMAND_LONG_DATA,
+    DISTANCE_SENSOR_DATA, HEARTBEAT_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA,
+};
+use propsonar_dialect::MavHeader;
+
+use crate::modes::{
+    companion_custom_mode, hold_custom_mode, is_companion_mode, set_mode_params, Flavour,
+};
+use propsonar_control::inputs::{LocalPosition, RangeSample, VehicleStatus};
+use propsonar_control::setpoint::{Setpoint, SetpointKind};
+
+/// MAV_COMP_ID_ONBOARD_COMPUTER: the companion's component id (common.xml).
+pub const COMPANION_COMPONENT_ID: u8 = 191;
+/// DISTANCE_SENSOR signal_quality when the sender says 0 (unknown): accepted, middling.
+const UNKNOWN_SIGNAL_QUALITY: u8 = 50;
+/// cm^2 -> m^2.
+const M2_PER_CM2: f64 = 1e-4;
+
+/// Session settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionConfig {
+    /// Our system id (the vehicle's, so ground stations group us with it).
+    pub system_id: u8,
+    pub component_id: u8,
+    /// Arm the vehicle if it is disarmed (SITL; a real flight is armed by the pilot).
+    pub arm: bool,
+    /// PX4: setpoint stream rate (Hz); PX4 wants > 2 Hz, the issue >= 10 Hz.
+    pub px4_stream_rate_hz: f64,
+    /// PX4: stream this long before asking for OFFBOARD (s).
+    pub px4_prestream_s: f64,
+    /// Resend a command that got no COMMAND_ACK after this long (s).
+    pub command_timeout_s: f64,
+    /// Give up on a command after this many sends.
+    pub command_attempts: u32,
+}
+
+impl Default for SessionConfig {
+    fn default() -> Self {
+        SessionConfig {
+            system_id: 1,
+            component_id: COMPANION_COMPONENT_ID,
+            arm: true,
+            px4_stream_rate_hz: 20.0,
+            // PX4 needs 1 s; 0.3 s of margin for jitter on real links.
+            px4_prestream_s: 1.3,
+            command_timeout_s: 0.5,
+            command_attempts: 6,
+        }
+    }
+}
+
+/// What a frame told us, for the controller / runner.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Observation {
+    Status(VehicleStatus),
+    Position(LocalPosition),
+    Yaw(f64),
+    /// A forward DISTANCE_SENSOR: `optical` for laser (rangefinder), else acoustic/other.
+    Range {
+        sample: RangeSample,
+        optical: bool,
+    },
+    CommandResult {
+        command: MavCmd,
+        result: MavResult,
+    },
+}
+
+/// Where the mode/arm handshake is.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Handshake {
+    Idle,
+    /// PX4: streaming setpoints before asking for OFFBOARD.
+    Streaming {
+        since_s: f64,
+    },
+    SettingMode,
+    Arming,
+    /// The autopilot is in its companion mode (and armed if asked).
+    Done,
+    Failed(String),
+    /// Handed back to a hold mode.
+    Released,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Pending {
+    command: MavCmd,
+    params: [f32; 7],
+    sent_at_s: f64,
+    attempts: u32,
+}
+
+/// The companion's side of the autopilot link.
+#[derive(Debug)]
+pub struct AutopilotSession {
+    config: SessionConfig,
+    autopilot: Option<(u8, u8, Flavour)>,
+    status: Option<VehicleStatus>,
+    handshake: Handshake,
+    pending: Option<Pending>,
+    last_setpoint: Option<SET_POSITION_TARGET_LOCAL_NED_DATA>,
+    last_setpoint_s: f64,
+    first_stream_s: Option<f64>,
+    next_heartbeat_s: f64,
+    outbox: VecDeque<MavMessage>,
+    sent_setpoints: u64,
+}
+
+impl AutopilotSession {
+    pub fn new(config: SessionConfig) -> Self {
+        AutopilotSession {
+            config,
+            autopilot: None,
+            status: None,
+            handshake: Handshake::Idle,
+            pending: None,
+            last_setpoint: None,
+            last_setpoint_s: f64::NEG_INFINITY,
+            first_stream_s: None,
+            next_heartbeat_s: 0.0,
+            outbox: VecDeque::new(),
+            sent_setpoints: 0,
+        }
+    }
+
+    pub fn config(&self) -> &SessionConfig {
+        &self.config
+    }
+
+    /// The autopilot's flavour, once its HEARTBEAT was seen.
+    pub fn flavour(&self) -> Option<Flavour> {
+        self.autopilot.map(|a| a.2)
+    }
+
+    /// The autopilot's (system id, component id), once seen.
+    pub fn autopilot_id(&self) -> Option<(u8, u8)> {
+        self.autopilot.map(|a| (a.0, a.1))
+    }
+
+    pub fn handshake(&self) -> &Handshake {
+        &self.handshake
+    }
+
+    pub fn sent_setpoints(&self) -> u64 {
+        self.sent_setpoints
+    }
+
+    /// Header for our next frame (the caller's framer numbers the sequence).
+    pub fn header(&self) -> MavHeader {
+        MavHeader {
+            system_id: u32::from(self.config.system_id),
+            component_id: self.config.component_id,
+            sequence: 0,
+        }
+    }
+
+    pub fn poll_transmit(&mut self) -> Option<MavMessage> {
+        self.outbox.pop_front()
+    }
+
+    /// A frame from the link.
+    pub fn handle_message(
+        &mut self,
+        now_s: f64,
+        header: &MavHeader,
+        message: &MavMessage,
+    ) -> Option<Observation> {
+        let sender = (u8::try_from(header.system_id).ok()?, header.component_id);
+        if let MavMessage::HEARTBEAT(hb) = message {
+            return self.handle_heartbeat(sender, hb);
+        }
+        if let MavMessage::DISTANCE_SENSOR(ds) = message {
+            // The autopilot re-publishes rangefinders it knows (ArduPilot's own DISTANCE_SENSOR
+            // stream): listen to the sensors themselves only.
+            if self.autopilot_id() == Some(sender) {
+                return None;
+            }
+            return range_observation(ds);
+        }
+        let (sys, comp, _) = self.autopilot?;
+        if sender != (sys, comp) {
+            return None;
+        }
+        match message {
+            MavMessage::LOCAL_POSITION_NED(p) => Some(Observation::Position(LocalPosition {
+                position_ned_m: [f64::from(p.x), f64::from(p.y), f64::from(p.z)],
+                velocity_ned_m_s: [f64::from(p.vx), f64::from(p.vy), f64::from(p.vz)],
+            })),
+            MavMessage::ATTITUDE(a) => Some(Observation::Yaw(f64::from(a.yaw))),
+            MavMessage::COMMAND_ACK(ack) => {
+                if ack.target_system != 0 && ack.target_system != self.config.system_id {
+                    return None;
+                }
+                self.handle_ack(now_s, ack.command, ack.result);
+                Some(Observation::CommandResult { command: ack.command, result: ack.result })
+            }
+            _ => None,
+        }
+    }
+
+    fn handle_heartbeat(&mut self, sender: (u8, u8), hb: &HEARTBEAT_DATA) -> Option<Observation> {
+        let flavour = Flavour::from_autopilot(hb.autopilot)?;
+        match self.autopilot {
+            None => {
+                tracing::info!(system_id = sender.0, component_id = sender.1, %flavour, "autopilot found");
+                self.autopilot = Some((sender.0, sender.1, flavour));
+            }
+            Some((s, c, _)) if (s, c) != sender => return None,
+            Some(_) => {}
+        }
+        let status = VehicleStatus {
+            armed: hb.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED),
+            companion_mode: is_companion_mode(flavour, hb.custom_mode),
+        };
+        self.status = Some(status);
+        Some(Observation::Status(status))
+    }
+
+    /// Starts the handshake: PX4 streams first; ArduPilot asks for GUIDED at once.
+    pub fn engage(&mut self, now_s: f64) {
+        let Some(flavour) = self.flavour() else { return };
+        self.handshake = match flavour {
+            Flavour::Px4 => Handshake::Streaming { since_s: now_s },
+            Flavour::ArduPilot => Handshake::SettingMode,
+        };
+        self.first_stream_s = None;
+        if flavour == Flavour::ArduPilot {
+            self.request_mode(now_s, companion_custom_mode(flavour));
+        }
+    }
+
+    /// Hands the vehicle back to a hold mode (LOITER / AUTO.LOITER).
+    pub fn release(&mut self, now_s: f64) {
+        if let Some(flavour) = self.flavour() {
+            self.request_mode(now_s, hold_custom_mode(flavour));
+        }
+        self.handshake = Handshake::Released;
+    }
+
+    fn request_mode(&mut self, now_s: f64, custom_mode: u32) {
+        let Some(flavour) = self.flavour() else { return };
+        let (p2, p3) = set_mode_params(flavour, custom_mode);
+        let base = f32::from(MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED.bits());
+        self.send_command(now_s, MavCmd::MAV_CMD_DO_SET_MODE, [base, p2, p3, 0.0, 0.0, 0.0, 0.0]);
+    }
+
+    fn send_command(&mut self, now_s: f64, command: MavCmd, params: [f32; 7]) {
+        self.pending = Some(Pending { command, params, sent_at_s: now_s, attempts: 1 });
+        self.push_command(command, params, 0);
+    }
+
+    fn push_command(&mut self, command: MavCmd, params: [f32; 7], confirmation: u8) {
+        let Some((sys, comp, _)) = self.autopilot else { return };
+        self.outbox.push_back(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: params[0],
+            param2: params[1],
+            param3: params[2],
+            param4: params[3],
+            param5: params[4],
+            param6: params[5],
+            param7: params[6],
+            command,
+            target_system: sys,
+            target_component: comp,
+            confirmation,
+        }));
+    }
+
+    fn handle_ack(&mut self, now_s: f64, command: MavCmd, result: MavResult) {
+        let Some(p) = self.pending else { return };
+        if p.command != command {
+            return;
+        }
+        match result {
+            MavResult::MAV_RESULT_ACCEPTED => {
+                self.pending = None;
+                self.advance_handshake(now_s);
+            }
+            MavResult::MAV_RESULT_TEMPORARILY_REJECTED | MavResult::MAV_RESULT_IN_PROGRESS => {
+                tracing::warn!(?command, ?result, "command not done yet; will retry");
+                // retry after the timeout, counting the attempt
+                self.pending = Some(Pending { sent_at_s: now_s, ..p });
+            }
+            other => {
+                self.pending = None;
+                let why = format!("{command:?} refused: {other:?}");
+                tracing::warn!("{why}");
+                if self.handshake != Handshake::Released {
+                    self.handshake = Handshake::Failed(why);
+                }
+            }
+        }
+    }
+
+    fn advance_handshake(&mut self, now_s: f64) {
+        match self.handshake {
+            Handshake::SettingMode => {
+                let armed = self.status.is_some_and(|s| s.armed);
+                if self.config.arm && !armed {
+                    self.handshake = Handshake::Arming;
+                    self.send_command(
+                        now_s,
+                        MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                        [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                    );
+                } else {
+                    self.handshake = Handshake::Done;
+                }
+            }
+            Handshake::Arming => self.handshake = Handshake::Done,
+            _ => {}
+        }
+    }
+
+    /// The controller's setpoint for the autopilot.
+    pub fn send_setpoint(&mut self, now_s: f64, setpoint: &Setpoint) {
+        let Some((sys, comp, flavour)) = self.autopilot else { return };
+        let msg = setpoint_message(flavour, setpoint, sys, comp, (now_s * 1000.0) as u32);
+        self.last_setpoint = Some(msg.clone());
+        self.push_setpoint(now_s, msg);
+    }
+
+    fn push_setpoint(&mut self, now_s: f64, msg: SET_POSITION_TARGET_LOCAL_NED_DATA) {
+        self.first_stream_s.get_or_insert(now_s);
+        self.last_setpoint_s = now_s;
+        self.sent_setpoints += 1;
+        self.outbox.push_back(MavMessage::SET_POSITION_TARGET_LOCAL_NED(msg));
+    }
+
+    /// Stops streaming (mission over or controller disengaged).
+    pub fn stop_streaming(&mut self) {
+        self.last_setpoint = None;
+    }
+
+    /// Timers: our HEARTBEAT, PX4 stream repetition, the PX4 pre-stream, command retries.
+    pub fn poll(&mut self, now_s: f64) {
+        if now_s >= self.next_heartbeat_s {
+            self.next_heartbeat_s = now_s + 1.0;
+            self.outbox.push_back(MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+                custom_mode: 0,
+                mavtype: MavType::MAV_TYPE_ONBOARD_CONTROLLER,
+                autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
+                base_mode: MavModeFlag::empty(),
+                system_status: MavState::MAV_STATE_ACTIVE,
+                mavlink_version: 3,
+            }));
+        }
+        let Some(flavour) = self.flavour() else { return };
+        if flavour == Flavour::Px4 {
+            if let Some(mut msg) = self.last_setpoint.clone() {
+                if now_s - self.last_setpoint_s >= 1.0 / self.config.px4_stream_rate_hz - 1e-9 {
+                    msg.time_boot_ms = (now_s * 1000.0) as u32;
+                    self.push_setpoint(now_s, msg);
+                }
+            }
+            if let Handshake::Streaming { since_s } = self.handshake {
+                let streamed_s = self.first_stream_s.map_or(0.0, |t0| now_s - t0.max(since_s));
+                if streamed_s >= self.config.px4_prestream_s {
+                    self.handshake = Handshake::SettingMode;
+                    self.request_mode(now_s, companion_custom_mode(flavour));
+                }
+            }
+        }
+        if let Some(p) = self.pending {
+            if now_s - p.sent_at_s >= self.config.command_timeout_s {
+                if p.attempts >= self.config.command_attempts {
+                    self.pending = None;
+                    let why =
+                        format!("{:?}: no COMMAND_ACK after {} attempts", p.command, p.attempts);
+                    tracing::warn!("{why}");
+                    if self.handshake != Handshake::Released {
+                        self.handshake = Handshake::Failed(why);
+                    }
+                } else {
+                    tracing::debug!(command = ?p.command, attempt = p.attempts + 1, "resending command");
+                    self.pending =
+                        Some(Pending { sent_at_s: now_s, attempts: p.attempts + 1, ..p });
+                    // MAVLink command protocol: confirmation counts retransmissions.
+                    self.push_command(p.command, p.params, p.attempts.min(255) as u8);
+                }
+            }
+        }
+    }
+}
+
+/// Type masks (common.xml POSITION_TARGET_TYPEMASK).
+fn ignore_velocity() -> Mask {
+    Mask::POSITION_TARGET_TYPEMASK_VX_IGNORE
+        | Mask::POSITION_TARGET_TYPEMASK_VY_IGNORE
+        | Mask::POSITION_TARGET_TYPEMASK_VZ_IGNORE
+}
+fn ignore_position() -> Mask {
+    Mask::POSITION_TARGET_TYPEMASK_X_IGNORE
+        | Mask::POSITION_TARGET_TYPEMASK_Y_IGNORE
+        | Mask::POSITION_TARGET_TYPEMASK_Z_IGNORE
+}
+fn ignore_accel() -> Mask {
+    Mask::POSITION_TARGET_TYPEMASK_AX_IGNORE
+        | Mask::POSITION_TARGET_TYPEMASK_AY_IGNORE
+        | Mask::POSITION_TARGET_TYPEMASK_AZ_IGNORE
+}
+
+/// SET_POSITION_TARGET_LOCAL_NED for one setpoint, the way `flavour` accepts it.
+// BODY_NED / BODY_OFFSET_NED are deprecated in common.xml but are what ArduPilot GUIDED takes.
+#[allow(deprecated)]
+pub fn setpoint_message(
+    flavour: Flavour,
+    setpoint: &Setpoint,
+    target_system: u8,
+    target_component: u8,
+    time_boot_ms: u32,
+) -> SET_POSITION_TARGET_LOCAL_NED_DATA {
+    let mut m = SET_POSITION_TARGET_LOCAL_NED_DATA {
+        time_boot_ms,
+        target_system,
+        target_component,
+        ..Default::default()
+    };
+    let no_yaw =
+        Mask::POSITION_TARGET_TYPEMASK_YAW_IGNORE | Mask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
+    match (flavour, setpoint.kind) {
+        (Flavour::ArduPilot, SetpointKind::Position { body_offset_m, .. }) => {
+            m.coordinate_frame = MavFrame::MAV_FRAME_BODY_OFFSET_NED;
+            m.type_mask = ignore_velocity() | ignore_accel() | no_yaw;
+            [m.x, m.y, m.z] = body_offset_m.map(|v| v as f32);
+        }
+        (Flavour::ArduPilot, SetpointKind::Velocity { forward_m_s, .. }) => {
+            m.coordinate_frame = MavFrame::MAV_FRAME_BODY_NED;
+            m.type_mask = ignore_position() | ignore_accel() | no_yaw;
+            m.vx = forward_m_s as f32;
+        }
+        (Flavour::Px4, SetpointKind::Position { target_ned_m, .. }) => {
+            m.coordinate_frame = MavFrame::MAV_FRAME_LOCAL_NED;
+            m.type_mask =
+                ignore_velocity() | ignore_accel() | Mask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
+            [m.x, m.y, m.z] = target_ned_m.map(|v| v as f32);
+            m.yaw = setpoint.yaw_rad as f32;
+        }
+        (Flavour::Px4, SetpointKind::Velocity { velocity_ned_m_s, .. }) => {
+            m.coordinate_frame = MavFrame::MAV_FRAME_LOCAL_NED;
+            m.type_mask =
+                ignore_position() | ignore_accel() | Mask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
+            [m.vx, m.vy, m.vz] = velocity_ned_m_s.map(|v| v as f32);
+            m.yaw = setpoint.yaw_rad as f32;
+        }
+    }
+    m
+}
+
+/// A forward DISTANCE_SENSOR as a range sample; out-of-range readings come back as quality 1.
+fn range_observation(ds: &DISTANCE_SENSOR_DATA) -> Option<Observation> {
+    if ds.orientation != MavSensorOrientation::MAV_SENSOR_ROTATION_NONE {
+        return None;
+    }
+    let in_range = ds.current_distance >= ds.min_distance && ds.current_distance <= ds.max_distance;
+    let quality = match ds.signal_quality {
+        _ if !in_range => 1,
+        0 => UNKNOWN_SIGNAL_QUALITY,
+        q => q.min(100),
+    };
+    let variance_m2 = (ds.covariance != u8::MAX).then(|| f64::from(ds.covariance) * M2_PER_CM2);
+    Some(Observation::Range {
+        sample: RangeSample {
+            distance_m: f64::from(ds.current_distance) / 100.0,
+            quality,
+            variance_m2,
+        },
+        optical: ds.mavtype == MavDistanceSensor::MAV_DISTANCE_SENSOR_LASER,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use propsonar_control::events::HoldReason;
+
+    fn heartbeat(autopilot: MavAutopilot, custom_mode: u32, armed: bool) -> MavMessage {
+        let mut base_mode = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
+        if armed {
+            base_mode |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
+        }
+        MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            custom_mode,
+            mavtype: MavType::MAV_TYPE_QUADROTOR,
+            autopilot,
+            base_mode,
+            system_status: MavState::MAV_STATE_ACTIVE,
+            mavlink_version: 3,
+        })
+    }
+
+    fn autopilot_header() -> MavHeader {
+        MavHeader { system_id: 1, component_id: 1, sequence: 0 }
+    }
+
+    fn hold() -> Setpoint {
+        Setpoint {
+            kind: SetpointKind::Position {
+                body_offset_m: [0.0; 3],
+                target_ned_m: [1.0, 2.0, -3.0],
+            },
+            yaw_rad: 0.5,
+            commanded_distance_m: None,
+            hold: Some(HoldReason::Priming),
+        }
+    }
+
+    fn drain(s: &mut AutopilotSession) -> Vec<MavMessage> {
+        std::iter::from_fn(|| s.poll_transmit()).collect()
+    }
+
+    #[test]
+    fn px4_streams_for_the_prestream_time_before_asking_for_offboard_and_retries() {
+        let mut s = AutopilotSession::new(SessionConfig::default());
+        let obs = s.handle_message(
+            0.0,
+            &autopilot_header(),
+            &heartbeat(MavAutopilot::MAV_AUTOPILOT_PX4, 3 << 16, true),
+        );
+        assert_eq!(
+            obs,
+            Some(Observation::Status(VehicleStatus { armed: true, companion_mode: false }))
+        );
+        assert_eq!(s.flavour(), Some(Flavour::Px4));
+        s.engage(0.0);
+        let mut t = 0.0;
+        let mut first_mode_request = None;
+        let mut setpoints = 0;
+        // 1.3 s of pre-stream, then 6 attempts 0.5 s apart
+        while t < 6.0 {
+            if t == 0.0 {
+                s.send_setpoint(t, &hold());
+            }
+            s.poll(t);
+            for m in drain(&mut s) {
+                match m {
+                    MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp) => {
+                        setpoints += 1;
+                        assert_eq!(sp.coordinate_frame, MavFrame::MAV_FRAME_LOCAL_NED);
+                        assert_eq!((sp.x, sp.y, sp.z, sp.yaw), (1.0, 2.0, -3.0, 0.5));
+                    }
+                    MavMessage::COMMAND_LONG(c) if c.command == MavCmd::MAV_CMD_DO_SET_MODE => {
+                        first_mode_request.get_or_insert((t, setpoints));
+                        assert_eq!((c.param2, c.target_system), (6.0, 1));
+                    }
+                    _ => {}
+                }
+            }
+            t += 0.01;
+        }
+        let (at, streamed) = first_mode_request.expect("asked for OFFBOARD");
+        assert!(at >= 1.0, "asked after {at} s");
+        assert!(f64::from(streamed) >= 10.0 * at, "{streamed} setpoints in {at} s: below 10 Hz");
+        // no ACK: the request is resent until the attempts run out, then the handshake fails
+        assert!(matches!(s.handshake(), Handshake::Failed(_)), "{:?}", s.handshake());
+    }
+
+    #[test]
+    #[allow(deprecated)]
+    fn ardupilot_gets_guided_then_arm_and_body_offset_targets_not_repeated() {
+        let mut s = AutopilotSession::new(SessionConfig::default());
+        s.handle_message(
+            0.0,
+            &autopilot_header(),
+            &heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA, 5, false),
+        );
+        s.engage(0.0);
+        let msgs = drain(&mut s);
+        assert!(msgs.iter().any(|m| matches!(m, MavMessage::COMMAND_LONG(c) if c.command == MavCmd::MAV_CMD_DO_SET_MODE && c.param2 == 4.0)));
+        let ack = |command| {
+            MavMessage::COMMAND_ACK(propsonar_dialect::propsonar::COMMAND_ACK_DATA {
+                command,
+                result: MavResult::MAV_RESULT_ACCEPTED,
+                target_system: 1,
+                target_component: COMPANION_COMPONENT_ID,
+                ..Default::default()
+            })
+        };
+        s.handle_message(0.1, &autopilot_header(), &ack(MavCmd::MAV_CMD_DO_SET_MODE));
+        assert_eq!(s.handshake(), &Handshake::Arming);
+        assert!(drain(&mut s).iter().any(|m| matches!(m, MavMessage::COMMAND_LONG(c) if c.command == MavCmd::MAV_CMD_COMPONENT_ARM_DISARM && c.param1 == 1.0)));
+        s.handle_message(0.2, &autopilot_header(), &ack(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM));
+        assert_eq!(s.handshake(), &Handshake::Done);
+        s.send_setpoint(0.3, &hold());
+        for t in [0.35, 0.4, 0.5, 0.9] {
+            s.poll(t);
+        }
+        let sps: Vec<_> = drain(&mut s)
+            .into_iter()
+            .filter_map(|m| match m {
+                MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp) => Some(sp),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(sps.len(), 1, "a body offset must not be repeated");
+        assert_eq!(sps[0].coordinate_frame, MavFrame::MAV_FRAME_BODY_OFFSET_NED);
+    }
+
+    #[test]
+    fn distance_sensor_becomes_a_range_sample() {
+        let mut s = AutopilotSession::new(SessionConfig::default());
+        let ds = DISTANCE_SENSOR_DATA {
+            current_distance: 15,
+            min_distance: 5,
+            max_distance: 200,
+            signal_quality: 80,
+            covariance: 4,
+            mavtype: MavDistanceSensor::MAV_DISTANCE_SENSOR_ULTRASOUND,
+            ..Default::default()
+        };
+        let obs = s.handle_message(
+            0.0,
+            &MavHeader { system_id: 1, component_id: 158, sequence: 0 },
+            &MavMessage::DISTANCE_SENSOR(ds.clone()),
+        );
+        let Some(Observation::Range { sample, optical }) = obs else { panic!("{obs:?}") };
+        assert!(!optical);
+        assert!((sample.distance_m - 0.15).abs() < 1e-12 && sample.quality == 80);
+        assert!((sample.variance_m2.expect("known") - 4e-4).abs() < 1e-12);
+        let far = DISTANCE_SENSOR_DATA { current_distance: 201, ..ds };
+        let obs = s.handle_message(
+            0.0,
+            &MavHeader { system_id: 1, component_id: 158, sequence: 0 },
+            &MavMessage::DISTANCE_SENSOR(far),
+        );
+        assert!(
+            matches!(obs, Some(Observation::Range { sample, .. }) if sample.quality == 1),
+            "out of range is invalid"
+        );
+    }
+}

@@ -1,0 +1,23 @@
+//! propsonar-control: the wall-hold controller, a sans-IO core that turns wall-distance estimates
+//! and vehicle state into position or velocity setpoints along the wall normal, with its own
+//! safety rules; and scripted missions (segments, runner, CSV log, the paper's metrics).
+//!
+//! No I/O and no clock here: every input carries `now_s` (seconds on the caller's clock, virtual or
+//! real); the MAVLink edge (propsonar-autopilot) translates to and from frames.
+
+pub mod config;
+pub mod events;
+pub mod inputs;
+pub mod mission;
+pub mod setpoint;
+pub mod wall_filter;
+pub mod wall_hold;
+
+pub use config::{ConfigError, ControlLaw, ControllerConfig, OutputKind};
+pub use events::{ControlEvent, DisengageReason, HoldReason, RejectReason, TimedEvent};
+pub use inputs::{LocalPosition, RangeSample, Target, VehicleStatus};
+pub use setpoint::{Setpoint, SetpointKind};
+pub use wall_hold::{EngageState, WallHoldController};
+
+#[cfg(test)]
+mod tests;

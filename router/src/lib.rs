@@ -1,0 +1,33 @@
+//! propsonar-router: a MAVLink router. The sans-IO core ([`RouterCore`]) decides where every frame
+//! goes from bytes and timestamps alone; with the `tokio` feature, the [`Router`] task, the links
+//! (serial, UDP, TCP), the companion heartbeat, the run config and the real-time node driver.
+
+pub mod mavframe;
+pub mod node;
+pub mod tlog;
+
+mod counters;
+mod dedup;
+mod filter;
+mod routing;
+#[cfg(test)]
+mod tests;
+
+#[cfg(feature = "tokio")]
+pub mod config;
+#[cfg(feature = "tokio")]
+pub mod heartbeat;
+#[cfg(feature = "tokio")]
+pub mod link;
+#[cfg(feature = "tokio")]
+mod service;
+
+pub use counters::LinkCounters;
+pub use dedup::Dedup;
+pub use filter::Filter;
+pub use routing::{Decision, LinkId, LinkOptions, RouterCore, RouterOptions, Transmit, Verdict};
+#[cfg(feature = "tokio")]
+pub use service::{
+    InternalLink, LinkReport, LinkSink, Outbound, RawFrame, Router, RouterClosed, RouterHandle,
+    ServiceOptions, LINK_QUEUE_LEN,
+};

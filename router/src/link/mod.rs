@@ -1,0 +1,92 @@
+//! Links: tokio tasks that only move bytes between a device or socket and the router. Serial,
+//! UDP (server, client) and TCP (server, client); the in-process link lives in `router`.
+
+mod backoff;
+mod serial;
+mod spec;
+mod stream;
+mod tcp;
+mod udp;
+
+use std::io;
+use std::net::{Ipv4Addr, Ipv6Addr, SocketAddr};
+use std::time::Duration;
+
+use tokio::net::{TcpListener, UdpSocket};
+use tokio::task::JoinHandle;
+
+pub use backoff::Backoff;
+pub use spec::{LinkSpec, SpecError};
+
+use crate::{Filter, LinkOptions, RouterHandle};
+
+/// A UDP server forgets a peer not heard for this long (several missed 1 Hz heartbeats).
+pub const DEFAULT_PEER_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Everything needed to open one link.
+#[derive(Debug, Clone)]
+pub struct LinkConfig {
+    pub spec: LinkSpec,
+    /// Name in logs; defaults to the spec.
+    pub name: String,
+    pub filter_in: Filter,
+    pub filter_out: Filter,
+    /// UDP server only: when a silent peer is dropped.
+    pub peer_timeout: Duration,
+}
+
+impl LinkConfig {
+    /// A link with no filters, named after its spec.
+    pub fn new(spec: LinkSpec) -> Self {
+        LinkConfig {
+            name: spec.to_string(),
+            spec,
+            filter_in: Filter::default(),
+            filter_out: Filter::default(),
+            peer_timeout: DEFAULT_PEER_TIMEOUT,
+        }
+    }
+
+    fn options(&self) -> LinkOptions {
+        LinkOptions {
+            name: self.name.clone(),
+            local: false,
+            filter_in: self.filter_in.clone(),
+            filter_out: self.filter_out.clone(),
+        }
+    }
+}
+
+/// Opens what must exist at start (server sockets: a port in use is an error now, not later) and
+/// spawns the link task. Serial ports and TCP clients may be absent at start: they keep retrying.
+pub async fn start(config: LinkConfig, router: RouterHandle) -> io::Result<JoinHandle<()>> {
+    let options = config.options();
+    let with_context = |e: io::Error, what: &str| {
+        io::Error::new(e.kind(), format!("link `{}`: {what}: {e}", config.name))
+    };
+    let task = match config.spec {
+        LinkSpec::Serial { device, baud } => {
+            tokio::spawn(serial::run(device, baud, options, router))
+        }
+        LinkSpec::UdpServer { bind } => {
+            let socket = UdpSocket::bind(bind).await.map_err(|e| with_context(e, "cannot bind"))?;
+            tokio::spawn(udp::run_server(socket, options, config.peer_timeout, router))
+        }
+        LinkSpec::UdpClient { remote } => {
+            let any: SocketAddr = if remote.is_ipv4() {
+                (Ipv4Addr::UNSPECIFIED, 0).into()
+            } else {
+                (Ipv6Addr::UNSPECIFIED, 0).into()
+            };
+            let socket = UdpSocket::bind(any).await.map_err(|e| with_context(e, "cannot bind"))?;
+            tokio::spawn(udp::run_client(socket, remote, options, router))
+        }
+        LinkSpec::TcpServer { bind } => {
+            let listener =
+                TcpListener::bind(bind).await.map_err(|e| with_context(e, "cannot listen"))?;
+            tokio::spawn(tcp::run_server(listener, options, router))
+        }
+        LinkSpec::TcpClient { remote } => tokio::spawn(tcp::run_client(remote, options, router)),
+    };
+    Ok(task)
+}
