@@ -5,6 +5,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
 bash scripts/install-deps.sh
+tree_state() { git status --porcelain 2>/dev/null; git diff 2>/dev/null | sha256sum; }
+before="$(tree_state)"
 start=$SECONDS
 for check in scripts/checks/*.sh; do
     echo "=== $(basename "$check") ==="
@@ -12,4 +14,10 @@ for check in scripts/checks/*.sh; do
     bash "$check"
     echo "=== $(basename "$check") ok ($((SECONDS - t0)) s) ==="
 done
+# No check may rewrite a tracked file or leave an untracked one behind (outputs go to ignored dirs).
+if [ "$(tree_state)" != "$before" ]; then
+    echo "test.sh: the checks changed the tree (a tracked file rewritten or an untracked file left):" >&2
+    git status --porcelain >&2
+    exit 1
+fi
 echo "all checks passed in $((SECONDS - start)) s"

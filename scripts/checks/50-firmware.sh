@@ -1,11 +1,15 @@
 #!/usr/bin/env bash
 # Firmware (its own workspace, firmware/): fmt + clippy + host tests of the app library; cross-build
 # of the Teensy 4.0 image (size must fit) and of the QEMU harness; the QEMU Cortex-M7 run of the
-# recorded-frames fixture must match the host run within 1 mm; records the CPU share at 600 MHz in
-# docs/results/firmware-cpu.md.
+# recorded-frames fixture must match the host run within 1 mm; reports the CPU share at 600 MHz.
+# `--record` writes that report to docs/results/firmware-cpu.md; without it (CI) the report goes to
+# firmware/target/firmware-cpu.md, so running the check never rewrites a tracked file.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 root=$PWD
+mkdir -p "$root/firmware/target"
+results="$root/firmware/target/firmware-cpu.md"
+[ "${1:-}" = --record ] && results="$root/docs/results/firmware-cpu.md"
 host_target="$root/firmware/target/host"
 
 (
@@ -31,4 +35,5 @@ timeout 300 qemu-system-arm -M mps2-an500 -nographic -monitor none -serial none 
         -- fixtures/frames.bin >"$out_dir/host.txt"
 )
 python3 firmware/compare_runs.py "$out_dir/host.txt" "$out_dir/qemu.txt" \
-    --results docs/results/firmware-cpu.md
+    --results "$results"
+echo "50-firmware: report in ${results#"$root"/}"
