@@ -6,6 +6,7 @@ pub mod mock_autopilot;
 pub mod nodes;
 pub mod rangefinder;
 pub mod sensor;
+pub mod true_state;
 pub mod vehicle;
 pub mod wire;
 pub mod world;

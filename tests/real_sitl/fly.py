@@ -1,0 +1,346 @@
+"""Flies propsonar against a real autopilot SITL (ArduCopter or PX4 SIH) end to end.
+
+The autopilot runs as a real SITL binary; `propsonar sitl --sensor-only` feeds it the simulated
+acoustic sensor on one port; `propsonar mission` flies a wall-hold mission through GUIDED/OFFBOARD
+on another; this script is the pilot on the ground-station port (takeoff, then the observer:
+the autopilot's own DISTANCE_SENSOR and the simulator's true state). Writes a CSV of the truth,
+the mission's CSV log and metrics, and a JSON summary that the checks assert on.
+
+Usage: fly.py ardupilot|px4 --out DIR [--mission FILE] [--bin PROPSONAR]
+ARDUPILOT_DIR / PX4_DIR point at the SITL builds (default: ../shared/sitl beside the repo).
+"""
+
+import argparse
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from pymavlink import mavutil
+
+REPO = Path(__file__).resolve().parents[2]
+SHARED_SITL = REPO.parent / "shared" / "sitl"
+# The simulated wall is placed this far north of where the vehicle hovers after takeoff, so the
+# mission starts at its initial distance.
+TAKEOFF_ALT_M = 1.5
+MSG_INTERVAL_US = 20_000  # 50 Hz for the observer's own streams
+
+
+def ardupilot_dir() -> Path:
+    return Path(os.environ.get("ARDUPILOT_DIR", SHARED_SITL / "ardupilot"))
+
+
+def px4_dir() -> Path:
+    return Path(os.environ.get("PX4_DIR", SHARED_SITL / "px4"))
+
+
+def available(flavour: str) -> str | None:
+    """None when the SITL is there, else why not."""
+    if flavour == "ardupilot":
+        exe = ardupilot_dir() / "build/sitl/bin/arducopter"
+    else:
+        exe = px4_dir() / "build/px4_sitl_default/bin/px4"
+    return None if exe.exists() else f"{exe} not found (set {flavour.upper() if flavour == 'px4' else 'ARDUPILOT'}_DIR)"
+
+
+class Proc:
+    """A child process in its own process group, killed with the group."""
+
+    def __init__(self, cmd, log: Path, cwd: Path, env=None):
+        self.log = open(log, "wb")
+        self.cmd = [str(c) for c in cmd]
+        self.p = subprocess.Popen(self.cmd, stdout=self.log, stderr=subprocess.STDOUT, cwd=cwd,
+                                  env=env, start_new_session=True)
+
+    def signal(self, sig):
+        if self.p.poll() is None:
+            os.killpg(self.p.pid, sig)
+
+    def wait(self, timeout_s: float) -> int | None:
+        try:
+            return self.p.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            return None
+
+    def kill(self):
+        self.signal(signal.SIGKILL)
+        self.wait(5)
+        self.log.close()
+
+
+def request_interval(m, msg_id: int, interval_us: int):
+    m.mav.command_long_send(m.target_system, m.target_component,
+                            mavutil.mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+                            msg_id, interval_us, 0, 0, 0, 0, 0)
+
+
+def wait_msg(m, types, timeout_s, cond=lambda msg: True):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        msg = m.recv_match(type=types, blocking=True, timeout=0.5)
+        if msg is not None and cond(msg):
+            return msg
+    return None
+
+
+def local_north(m, timeout_s=5.0):
+    msg = wait_msg(m, "LOCAL_POSITION_NED", timeout_s)
+    return None if msg is None else msg.x
+
+
+class Observer:
+    """Records what the autopilot says on the pilot's link while the mission flies."""
+
+    def __init__(self, m, out: Path):
+        self.m = m
+        self.rows = open(out / "observer.csv", "w")
+        self.rows.write("time_s,msg,a,b,c\n")
+        self.t0 = time.monotonic()
+        self.ingested = 0          # the autopilot's own DISTANCE_SENSOR (its rangefinder reading)
+        self.ingested_cm = []
+        self.modes = []
+        self.alt_m = None
+        self.last = {}
+
+    def pump(self, duration_s: float):
+        deadline = time.monotonic() + duration_s
+        while time.monotonic() < deadline:
+            msg = self.m.recv_match(blocking=True, timeout=0.2)
+            if msg is None:
+                continue
+            t = time.monotonic() - self.t0
+            kind = msg.get_type()
+            self.last[kind] = msg
+            if kind == "DISTANCE_SENSOR" and msg.get_srcSystem() == self.m.target_system \
+                    and msg.get_srcComponent() == 1:
+                self.ingested += 1
+                self.ingested_cm.append(msg.current_distance)
+                self.rows.write(f"{t:.3f},distance_sensor,{msg.current_distance},{msg.orientation},{msg.id}\n")
+            elif kind == "LOCAL_POSITION_NED":
+                self.rows.write(f"{t:.3f},local_position,{msg.x:.4f},{msg.y:.4f},{msg.z:.4f}\n")
+                self.alt_m = -msg.z
+            elif kind == "HEARTBEAT" and msg.get_srcComponent() == 1 and msg.type != 6:
+                self.modes.append((t, msg.custom_mode, msg.base_mode))
+            elif kind == "STATUSTEXT":
+                self.rows.write(f"{t:.3f},statustext,{msg.text!r},,\n")
+
+    def close(self):
+        self.rows.close()
+
+
+ARDUCOPTER_GUIDED = 4
+ARDUCOPTER_LOITER = 5
+ARDUCOPTER_BRAKE = 17
+# PX4 custom_mode = main << 16 | sub << 24 (px4_custom_mode.h)
+PX4_MAIN_AUTO, PX4_SUB_LOITER, PX4_SUB_TAKEOFF = 4, 3, 2
+PX4_MAIN_POSCTL, PX4_MAIN_OFFBOARD = 3, 6
+
+
+def px4_main_sub(custom_mode: int):
+    return (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+
+
+def command(m, cmd, *params, timeout_s=3.0, tries=5):
+    """COMMAND_LONG until it is ACCEPTED (returns True) or refused `tries` times."""
+    p = list(params) + [0.0] * (7 - len(params))
+    for _ in range(tries):
+        m.mav.command_long_send(m.target_system, m.target_component, cmd, 0, *p)
+        ack = wait_msg(m, "COMMAND_ACK", timeout_s, lambda a: a.command == cmd)
+        if ack is not None and ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED:
+            return True
+        time.sleep(1.0)
+    return False
+
+
+def ardupilot_takeoff(m, log) -> bool:
+    """GUIDED, arm (retrying through the pre-arm checks), take off to TAKEOFF_ALT_M, hover."""
+    for mid in (mavutil.mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
+                mavutil.mavlink.MAVLINK_MSG_ID_DISTANCE_SENSOR,
+                mavutil.mavlink.MAVLINK_MSG_ID_SIM_STATE):
+        request_interval(m, mid, MSG_INTERVAL_US)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if not command(m, mavutil.mavlink.MAV_CMD_DO_SET_MODE, 1, ARDUCOPTER_GUIDED, tries=1):
+            continue
+        if command(m, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, tries=1):
+            break
+        time.sleep(2.0)
+    else:
+        log("arming: refused for 120 s")
+        return False
+    if not command(m, mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, TAKEOFF_ALT_M):
+        log("takeoff refused")
+        return False
+    ok = wait_msg(m, "LOCAL_POSITION_NED", 40, lambda p: -p.z > 0.95 * TAKEOFF_ALT_M)
+    time.sleep(4.0)  # settle in the hover
+    return ok is not None
+
+
+def px4_takeoff(m, log) -> bool:
+    """MIS_TAKEOFF_ALT, arm, AUTO.TAKEOFF, wait for the AUTO.LOITER hover."""
+    m.mav.param_set_send(m.target_system, m.target_component, b"MIS_TAKEOFF_ALT", TAKEOFF_ALT_M,
+                         mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
+    for mid in (mavutil.mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
+                mavutil.mavlink.MAVLINK_MSG_ID_DISTANCE_SENSOR):
+        request_interval(m, mid, MSG_INTERVAL_US)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if command(m, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, tries=1):
+            break
+        time.sleep(2.0)
+    else:
+        log("arming: refused for 120 s")
+        return False
+    if not command(m, mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, -1, 0, 0, float("nan"), float("nan"),
+                   float("nan"), float("nan")):
+        log("takeoff refused")
+        return False
+    ok = wait_msg(m, "HEARTBEAT", 40, lambda h: h.get_srcComponent() == 1
+                  and px4_main_sub(h.custom_mode) == (PX4_MAIN_AUTO, PX4_SUB_LOITER))
+    time.sleep(4.0)
+    return ok is not None
+
+
+def hovering_in_hold(flavour, observer, since_s) -> bool:
+    """After the mission: the autopilot reports a holding mode (LOITER/BRAKE, AUTO.LOITER)."""
+    later = [mode for (t, mode, _) in observer.modes if t >= since_s]
+    if not later:
+        return False
+    last = later[-1]
+    if flavour == "ardupilot":
+        return last in (ARDUCOPTER_LOITER, ARDUCOPTER_BRAKE)
+    return px4_main_sub(last) == (PX4_MAIN_AUTO, PX4_SUB_LOITER)
+
+
+def mission_initial_distance(path: Path) -> float:
+    import tomllib
+    with open(path, "rb") as f:
+        return float(tomllib.load(f)["initial_distance_m"])
+
+
+def connect(url: str, timeout_s: float):
+    deadline = time.monotonic() + timeout_s
+    last = None
+    while time.monotonic() < deadline:
+        try:
+            m = mavutil.mavlink_connection(url, source_system=255, source_component=190)
+            hb = m.wait_heartbeat(timeout=5)
+            if hb is not None:
+                return m
+        except OSError as e:  # the SITL's TCP port is not up yet
+            last = e
+        time.sleep(0.5)
+    raise RuntimeError(f"no heartbeat on {url} in {timeout_s} s ({last})")
+
+
+def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    work = out / "work"
+    work.mkdir(exist_ok=True)
+    notes = open(out / "fly.log", "w")
+
+    def log(text):
+        line = f"[{time.strftime('%H:%M:%S')}] {flavour}: {text}"
+        print(line, flush=True)
+        notes.write(line + "\n")
+
+    procs = []
+    summary = {"flavour": flavour, "mission": mission.name}
+    try:
+        if flavour == "ardupilot":
+            ap = ardupilot_dir()
+            parm = work / "propsonar.parm"
+            # The README's ArduPilot setup for a fresh vehicle, nothing more: the sensor on
+            # SERIAL1, the companion on SERIAL2, the MAVLink rangefinder forward.
+            parm.write_text((REPO / "docs" / "autopilot" / "ardupilot.parm").read_text())
+            procs.append(Proc([ap / "build/sitl/bin/arducopter", "--model", "quad", "--speedup", "1",
+                               "-I0", "-w", "--defaults",
+                               f"{ap / 'Tools/autotest/default_params/copter.parm'},{parm}",
+                               "--home", "-35.363261,149.165230,584,0"], out / "autopilot.log", work))
+            pilot = connect("tcp:127.0.0.1:5760", 60)
+            sensor_links = ["--link", "tcp-client:127.0.0.1:5762"]
+            mission_links = ["--link", "tcp-client:127.0.0.1:5763"]
+            took_off = ardupilot_takeoff(pilot, log)
+        else:
+            px4 = px4_dir() / "build/px4_sitl_default"
+            env = dict(os.environ, PX4_SYS_AUTOSTART="10040", PX4_SIM_MODEL="sihsim_quadx",
+                       PX4_SIMULATOR="sihsim", HEADLESS="1")
+            procs.append(Proc([px4 / "bin/px4", "-d", "-w", work, px4 / "etc"],
+                              out / "autopilot.log", work, env=env))
+            pilot = connect("udpin:127.0.0.1:14550", 60)
+            # The README's PX4 setup: the onboard link (14280 -> 14030) at a rate that carries
+            # position at tens of Hz (its default is 4 kB/s).
+            for cmd in (["stop", "-u", "14280"],
+                        ["start", "-x", "-u", "14280", "-r", "400000", "-f", "-m", "onboard",
+                         "-o", "14030"]):
+                subprocess.run([px4 / "bin/px4-mavlink", *cmd], cwd=work, timeout=10,
+                               capture_output=True)
+            sensor_links = ["--link", "udp-server:127.0.0.1:14030",
+                            "--link", "udp-server:127.0.0.1:19410"]
+            mission_links = ["--link", "udp-server:127.0.0.1:14540"]
+            took_off = px4_takeoff(pilot, log)
+        summary["took_off"] = took_off
+        if not took_off:
+            return summary
+        n0 = local_north(pilot)
+        d0 = mission_initial_distance(mission)
+        wall_north = n0 + d0
+        log(f"hovering at north {n0:.3f} m; the wall is at {wall_north:.3f} m ({d0} m ahead)")
+        summary["wall_north_m"] = wall_north
+        procs.append(Proc([propsonar, "sitl", "--sensor-only", "--autopilot", flavour,
+                           "--wall-north", f"{wall_north:.4f}", "--rangefinder", "false",
+                           *sensor_links], out / "sensor.log", work))
+        obs = Observer(pilot, out)
+        obs.pump(5.0)
+        summary["ingested_before_mission"] = obs.ingested
+        run = Proc([propsonar, "mission", mission, *mission_links, "--autopilot", flavour,
+                    "--no-arm", "--log", out / "mission.csv", "--metrics", out / "metrics.json",
+                    "--force"], out / "mission.log", work)
+        procs.append(run)
+        deadline = time.monotonic() + 400
+        while run.p.poll() is None and time.monotonic() < deadline:
+            obs.pump(1.0)
+        summary["mission_exit"] = run.p.poll()
+        end_t = time.monotonic() - obs.t0
+        obs.pump(5.0)
+        summary["ingested"] = obs.ingested
+        summary["hold_after"] = hovering_in_hold(flavour, obs, end_t)
+        summary["alt_after_m"] = obs.alt_m
+        obs.close()
+        if (out / "metrics.json").exists():
+            summary["metrics"] = json.loads((out / "metrics.json").read_text())
+        return summary
+    finally:
+        for p in reversed(procs):
+            p.signal(signal.SIGINT)
+            if p.wait(3) is None:
+                p.kill()
+        if flavour == "px4":
+            subprocess.run([px4_dir() / "build/px4_sitl_default/bin/px4-shutdown"], cwd=work,
+                           timeout=10, capture_output=True)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2))
+        notes.close()
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("flavour", choices=["ardupilot", "px4"])
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--mission", type=Path, default=REPO / "examples/missions/sitl-square.toml")
+    ap.add_argument("--bin", type=Path, default=REPO / "target/release/propsonar")
+    args = ap.parse_args()
+    why = available(args.flavour)
+    if why:
+        print(f"skip: {why}")
+        return 0
+    summary = fly(args.flavour, args.out, args.mission, args.bin)
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
