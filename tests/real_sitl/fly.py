@@ -264,7 +264,7 @@ def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
             pilot = connect("tcp:127.0.0.1:5760", 60)
             sensor_links = ["--link", "tcp-client:127.0.0.1:5762"]
             mission_links = ["--link", "tcp-client:127.0.0.1:5763"]
-            took_off = ardupilot_takeoff(pilot, log)
+            takeoff = ardupilot_takeoff
         else:
             px4 = px4_dir() / "build/px4_sitl_default"
             env = dict(os.environ, PX4_SYS_AUTOSTART="10040", PX4_SIM_MODEL="sihsim_quadx",
@@ -282,20 +282,28 @@ def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
             sensor_links = ["--link", "udp-server:127.0.0.1:14030",
                             "--link", "udp-server:127.0.0.1:19410"]
             mission_links = ["--link", "udp-server:127.0.0.1:14540"]
-            took_off = px4_takeoff(pilot, log)
-        summary["took_off"] = took_off
-        if not took_off:
+            takeoff = px4_takeoff
+        # The sensor is powered with the vehicle: both autopilots refuse to arm while a configured
+        # rangefinder has no data. The wall is placed d0 north of where the vehicle stands, so it
+        # hovers at the mission's initial distance after a vertical takeoff.
+        request_interval(pilot, mavutil.mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, MSG_INTERVAL_US)
+        n0 = local_north(pilot, 90.0)
+        if n0 is None:
+            log("no LOCAL_POSITION_NED from the autopilot in 90 s")
             return summary
-        n0 = local_north(pilot)
         d0 = mission_initial_distance(mission)
         wall_north = n0 + d0
-        log(f"hovering at north {n0:.3f} m; the wall is at {wall_north:.3f} m ({d0} m ahead)")
+        log(f"on the ground at north {n0:.3f} m; the wall is at {wall_north:.3f} m ({d0} m ahead)")
         summary["wall_north_m"] = wall_north
         procs.append(Proc([propsonar, "sitl", "--sensor-only", "--autopilot", flavour,
                            "--wall-north", f"{wall_north:.4f}", "--rangefinder", "false",
                            *sensor_links], out / "sensor.log", work))
+        took_off = takeoff(pilot, log)
+        summary["took_off"] = took_off
+        if not took_off:
+            return summary
         obs = Observer(pilot, out)
-        obs.pump(5.0)
+        obs.pump(3.0)
         summary["ingested_before_mission"] = obs.ingested
         run = Proc([propsonar, "mission", mission, *mission_links, "--autopilot", flavour,
                     "--no-arm", "--log", out / "mission.csv", "--metrics", out / "metrics.json",
