@@ -1,4 +1,4 @@
-//! Byte-fed incremental MAVLink v1/v2 decoder: no heap, no I/O traits, a fixed 280-byte buffer.
+//! Byte-fed incremental MAVLink v1/v2 decoder over the linear [`Scanner`]: no heap, no I/O traits.
 //! Push bytes as they arrive (UART ISR, socket read); get typed messages or typed errors out.
 //! Not a router: it decodes into a dialect's `MavMessage`, it does not forward raw frames.
 
@@ -7,10 +7,8 @@ use core::marker::PhantomData;
 
 use mavlink_core::{MavHeader, MavlinkVersion, Message};
 
-use crate::frame::{
-    frame_crc, CRC_LEN, HEADER_LEN_V1, HEADER_LEN_V2, IFLAG_SIGNED, MAX_FRAME_LEN, SIGNATURE_LEN,
-    STX_V1, STX_V2,
-};
+use crate::frame_view::DialectCrcExtras;
+use crate::scanner::{Rejection, ScanPolicy, Scanned, Scanner};
 use crate::MavMessage;
 
 /// A frame that passed its CRC and parsed into a message.
@@ -86,16 +84,17 @@ pub struct DecoderStats {
     pub skipped_bytes: u32,
 }
 
-/// Incremental decoder for dialect `M` (default: this crate's [`MavMessage`]).
+/// Incremental decoder for dialect `M` (default: this crate's [`MavMessage`]), over the crate's
+/// linear [`Scanner`] (no false-start preemption, unknown ids rejected).
 ///
-/// Invariant: between calls the buffer holds at most a strict prefix of one candidate frame,
-/// so one more byte always fits. A rejected candidate is dropped one byte at a time (rescan from
-/// the byte after its STX), so garbage in front of a real frame never hides that frame.
+/// Invariant: between calls the scanner holds at most a strict prefix of one candidate frame. A
+/// rejected candidate is dropped one byte at a time (rescan from the byte after its STX), so
+/// garbage in front of a real frame never hides that frame.
 #[derive(Debug, Clone)]
 pub struct Decoder<M = MavMessage> {
-    buf: [u8; MAX_FRAME_LEN],
-    len: usize,
-    stats: DecoderStats,
+    scanner: Scanner,
+    frames: u32,
+    invalid_payload: u32,
     dialect: PhantomData<fn() -> M>,
 }
 
@@ -112,55 +111,43 @@ impl Decoder<MavMessage> {
     }
 }
 
-/// What the buffer holds right now.
-enum Scan {
-    NeedMore,
-    Rejected(DecodeError),
-    Frame(FrameInfo),
-}
-
-/// A CRC-checked frame at the start of the buffer, not parsed yet.
-struct FrameInfo {
-    header: MavHeader,
-    version: MavlinkVersion,
-    signed: bool,
-    msg_id: u32,
-    payload_start: usize,
-    payload_len: usize,
-    frame_len: usize,
-}
-
 impl<M: Message> Decoder<M> {
     /// An empty decoder for dialect `M` (another generated `MavMessage`).
     pub const fn for_dialect() -> Self {
         Self {
-            buf: [0; MAX_FRAME_LEN],
-            len: 0,
-            stats: DecoderStats {
-                frames: 0,
-                bad_crc: 0,
-                unknown_message: 0,
-                unsupported_flags: 0,
-                invalid_payload: 0,
-                skipped_bytes: 0,
-            },
+            scanner: Scanner::new(ScanPolicy::DECODER),
+            frames: 0,
+            invalid_payload: 0,
             dialect: PhantomData,
         }
     }
 
-    /// Counters so far.
+    /// Counters so far (wrapping at `u32`).
     pub const fn stats(&self) -> DecoderStats {
-        self.stats
+        let scan = self.scanner.stats();
+        DecoderStats {
+            frames: self.frames,
+            bad_crc: scan.bad_crc as u32,
+            unknown_message: scan.unknown_message as u32,
+            unsupported_flags: scan.unsupported_flags as u32,
+            invalid_payload: self.invalid_payload,
+            skipped_bytes: scan.skipped_bytes.wrapping_add(scan.incomplete) as u32,
+        }
+    }
+
+    /// Work done by the scanner so far (see [`Scanner::steps`]).
+    pub const fn scanner_steps(&self) -> u64 {
+        self.scanner.steps()
     }
 
     /// Bytes buffered as the prefix of a frame not complete yet.
     pub const fn buffered_len(&self) -> usize {
-        self.len
+        self.scanner.pending()
     }
 
-    /// Forgets buffered bytes (counters are kept).
+    /// Forgets buffered bytes (counted as skipped).
     pub fn clear(&mut self) {
-        self.len = 0;
+        self.scanner.clear();
     }
 
     /// Feeds `input`; the iterator yields every event those bytes complete. Bytes are consumed
@@ -183,114 +170,51 @@ impl<M: Message> Decoder<M> {
     }
 
     /// Next event from the buffered bytes, or None when more bytes are needed.
-    fn poll(&mut self) -> Option<Result<DecodedFrame<M>, DecodeError>> {
-        let info = match self.scan() {
-            Scan::NeedMore => return None,
-            Scan::Rejected(error) => return Some(Err(error)),
-            Scan::Frame(info) => info,
-        };
-        let payload = &self.buf[info.payload_start..info.payload_start + info.payload_len];
-        let parsed = M::parse(info.version, info.msg_id, payload);
-        self.consume(info.frame_len);
-        Some(match parsed {
-            Ok(message) => {
-                self.stats.frames = self.stats.frames.wrapping_add(1);
-                Ok(DecodedFrame {
-                    header: info.header,
-                    version: info.version,
-                    signed: info.signed,
-                    message,
-                })
-            }
-            Err(_) => {
-                self.stats.invalid_payload = self.stats.invalid_payload.wrapping_add(1);
-                Err(DecodeError::InvalidPayload { msg_id: info.msg_id })
-            }
-        })
-    }
-
-    /// Finds the next complete, CRC-checked frame in the buffer, or the next rejected candidate.
-    fn scan(&mut self) -> Scan {
-        // Drop everything before the first start-of-frame marker.
-        let stx_at = self.buf[..self.len]
-            .iter()
-            .position(|&b| b == STX_V2 || b == STX_V1)
-            .unwrap_or(self.len);
-        if stx_at > 0 {
-            self.stats.skipped_bytes = self.stats.skipped_bytes.wrapping_add(stx_at as u32);
-            self.consume(stx_at);
+    fn poll(&mut self, end_of_input: bool) -> Option<Result<DecodedFrame<M>, DecodeError>> {
+        let extras = DialectCrcExtras::<M>::new();
+        loop {
+            let frame = match self.scanner.next(&extras, end_of_input)? {
+                Scanned::Frame { frame, .. } => frame,
+                Scanned::Rejected(rejection) => match rejection {
+                    Rejection::BadCrc { msg_id } => {
+                        return Some(Err(DecodeError::BadCrc { msg_id }))
+                    }
+                    Rejection::UnknownMessage { msg_id } => {
+                        return Some(Err(DecodeError::UnknownMessage { msg_id }))
+                    }
+                    Rejection::UnsupportedFlags { flags } => {
+                        return Some(Err(DecodeError::UnsupportedFlags { flags }))
+                    }
+                    // Given up at the end of input (counted as skipped), or not produced by the
+                    // decoder's policy: nothing to report.
+                    Rejection::Incomplete
+                    | Rejection::FalseStart
+                    | Rejection::UnframedUnknown { .. } => continue,
+                },
+            };
+            let header = frame.header();
+            let msg_id = header.msg_id;
+            let parsed = M::parse(header.version, msg_id, frame.payload());
+            return Some(match parsed {
+                Ok(message) => {
+                    self.frames = self.frames.wrapping_add(1);
+                    Ok(DecodedFrame {
+                        header: MavHeader {
+                            system_id: u32::from(header.sysid),
+                            component_id: header.compid,
+                            sequence: header.seq,
+                        },
+                        version: header.version,
+                        signed: header.is_signed(),
+                        message,
+                    })
+                }
+                Err(_) => {
+                    self.invalid_payload = self.invalid_payload.wrapping_add(1);
+                    Err(DecodeError::InvalidPayload { msg_id })
+                }
+            });
         }
-        if self.len < 2 {
-            return Scan::NeedMore;
-        }
-        let v2 = self.buf[0] == STX_V2;
-        let header_len = if v2 { HEADER_LEN_V2 } else { HEADER_LEN_V1 };
-        if self.len < header_len {
-            return Scan::NeedMore;
-        }
-        let payload_len = usize::from(self.buf[1]);
-        let flags = if v2 { self.buf[2] } else { 0 };
-        if flags & !IFLAG_SIGNED != 0 {
-            self.stats.unsupported_flags = self.stats.unsupported_flags.wrapping_add(1);
-            self.consume(1);
-            return Scan::Rejected(DecodeError::UnsupportedFlags { flags });
-        }
-        let msg_id = if v2 {
-            u32::from_le_bytes([self.buf[7], self.buf[8], self.buf[9], 0])
-        } else {
-            u32::from(self.buf[5])
-        };
-        let crc_extra = M::extra_crc(msg_id);
-        // extra_crc() is 0 for unknown ids; a known message may also have 0, so confirm.
-        if crc_extra == 0 && M::default_message_from_id(msg_id).is_none() {
-            self.stats.unknown_message = self.stats.unknown_message.wrapping_add(1);
-            self.consume(1);
-            return Scan::Rejected(DecodeError::UnknownMessage { msg_id });
-        }
-        let signed = flags & IFLAG_SIGNED != 0;
-        let crc_at = header_len + payload_len;
-        let frame_len = crc_at + CRC_LEN + if signed { SIGNATURE_LEN } else { 0 };
-        if self.len < frame_len {
-            return Scan::NeedMore;
-        }
-        let wire_crc = u16::from_le_bytes([self.buf[crc_at], self.buf[crc_at + 1]]);
-        if frame_crc(&self.buf[1..crc_at], crc_extra) != wire_crc {
-            self.stats.bad_crc = self.stats.bad_crc.wrapping_add(1);
-            self.consume(1);
-            return Scan::Rejected(DecodeError::BadCrc { msg_id });
-        }
-        let (sequence, system_id, component_id) = if v2 {
-            (self.buf[4], self.buf[5], self.buf[6])
-        } else {
-            (self.buf[2], self.buf[3], self.buf[4])
-        };
-        Scan::Frame(FrameInfo {
-            header: MavHeader { system_id: u32::from(system_id), component_id, sequence },
-            version: if v2 { MavlinkVersion::V2 } else { MavlinkVersion::V1 },
-            signed,
-            msg_id,
-            payload_start: header_len,
-            payload_len,
-            frame_len,
-        })
-    }
-
-    /// Removes the first `n` buffered bytes.
-    fn consume(&mut self, n: usize) {
-        let n = n.min(self.len);
-        self.buf.copy_within(n..self.len, 0);
-        self.len -= n;
-    }
-
-    /// Appends one byte; the buffer invariant guarantees room.
-    fn append(&mut self, byte: u8) {
-        if self.len == MAX_FRAME_LEN {
-            // Unreachable by the invariant (no candidate is longer than the buffer); dropping the
-            // oldest byte keeps the decoder total rather than panicking.
-            self.consume(1);
-        }
-        self.buf[self.len] = byte;
-        self.len += 1;
     }
 }
 
@@ -308,19 +232,15 @@ impl<M: Message> Iterator for Feed<'_, M> {
 
     fn next(&mut self) -> Option<Self::Item> {
         loop {
-            if let Some(event) = self.decoder.poll() {
+            let end_of_input = self.flush && self.byte.is_none() && self.input.is_empty();
+            if let Some(event) = self.decoder.poll(end_of_input) {
                 return Some(event);
             }
             if let Some(byte) = self.byte.take() {
-                self.decoder.append(byte);
-                continue;
-            }
-            if let Some((&byte, rest)) = self.input.split_first() {
-                self.input = rest;
-                self.decoder.append(byte);
-            } else if self.flush && self.decoder.len > 0 {
-                self.decoder.stats.skipped_bytes = self.decoder.stats.skipped_bytes.wrapping_add(1);
-                self.decoder.consume(1);
+                self.decoder.scanner.push(&[byte]);
+            } else if !self.input.is_empty() {
+                let taken = self.decoder.scanner.push(self.input);
+                self.input = &self.input[taken..];
             } else {
                 return None;
             }

@@ -7,7 +7,9 @@
 //!   `message_definitions/propsonar.xml`; never edited by hand. Custom ids: PROPSONAR_STATUS =
 //!   53100, PROPSONAR_DELAY_SERIES = 53101 (free in common.xml, ardupilotmega.xml and all.xml).
 //! - [`frame`]: [`encode`] into a [`FrameBuf`] (`[u8; 280]`, so rust-mavlink's serialiser cannot
-//!   panic), [`FrameWriter`] with sequence numbers. [`decoder`]: byte-fed [`Decoder`].
+//!   panic), [`FrameWriter`] with sequence numbers. [`frame_view`]: the typed [`Frame`] view over
+//!   raw bytes; [`scanner`]: the linear, resynchronising [`Scanner`] that the decoder, the
+//!   firmware and the router all cut streams with. [`decoder`]: byte-fed [`Decoder`].
 //! - [`distance_sensor`]: [`distance_sensor_from_estimate`]. [`delay_series`]: slicing and rebuilding
 //!   PROPSONAR_DELAY_SERIES. [`params`] and [`commands`]: the PARAM names and COMMAND_LONGs the
 //!   sensor serves. [`heartbeat`]: its HEARTBEAT.
@@ -38,16 +40,20 @@ pub mod decoder;
 pub mod delay_series;
 pub mod distance_sensor;
 pub mod frame;
+pub mod frame_view;
 pub mod heartbeat;
 pub mod params;
+pub mod scanner;
 
 pub use decoder::{DecodeError, DecodedFrame, Decoder, DecoderStats};
 pub use distance_sensor::{distance_sensor_from_estimate, DistanceSensorConfig};
 pub use frame::{encode, encode_into, EncodeError, FrameBuf, FrameWriter, MAX_FRAME_LEN};
+pub use frame_view::{CrcExtras, DialectCrcExtras, Frame, FrameError, Header};
 pub use heartbeat::sensor_heartbeat;
 pub use mavlink_core;
 pub use mavlink_core::{MavHeader, MavlinkVersion, Message, MessageData};
 pub use propsonar::MavMessage;
+pub use scanner::{ScanPolicy, Scanned, Scanner, ScannerStats};
 
 /// Message id of PROPSONAR_STATUS (see message_definitions/propsonar.xml).
 pub const PROPSONAR_STATUS_ID: u32 = <propsonar::PROPSONAR_STATUS_DATA as MessageData>::ID;

@@ -10,6 +10,8 @@ pub struct LinkCounters {
     pub rx_bytes: u64,
     /// Received frames not forwarded anywhere: filtered, duplicate, loop, unroutable target.
     pub rx_dropped: u64,
+    /// Received chunks (datagrams, reads) dropped because this link's own input queue was full.
+    pub rx_overflow: u64,
     /// Candidates with a known message id and a wrong checksum.
     pub bad_crc: u64,
     /// Frames with a message id outside the dialect (forwarded unchecked, or dropped if configured).
@@ -44,13 +46,14 @@ impl fmt::Display for LinkCounters {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "rx {} ({}) tx {} ({}) drop {}/{} crc {} unchecked {}",
+            "rx {} ({}) tx {} ({}) drop {}/{} overflow {} crc {} unchecked {}",
             self.rx_frames,
             Bytes(self.rx_bytes),
             self.tx_frames,
             Bytes(self.tx_bytes),
             self.rx_dropped,
             self.tx_dropped,
+            self.rx_overflow,
             self.bad_crc,
             self.unchecked
         )

@@ -28,6 +28,6 @@ pub use filter::Filter;
 pub use routing::{Decision, LinkId, LinkOptions, RouterCore, RouterOptions, Transmit, Verdict};
 #[cfg(feature = "tokio")]
 pub use service::{
-    InternalLink, LinkReport, LinkSink, Outbound, RawFrame, Router, RouterClosed, RouterHandle,
-    ServiceOptions, LINK_QUEUE_LEN,
+    InternalLink, LinkInput, LinkReport, LinkSink, Outbound, RawFrame, Router, RouterClosed,
+    RouterHandle, ServiceOptions, LINK_INPUT_QUEUE_LEN, LINK_QUEUE_LEN,
 };

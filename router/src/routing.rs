@@ -193,6 +193,14 @@ impl RouterCore {
         }
     }
 
+    /// `chunks` of bytes received on `id` were dropped before reaching the core (its own input
+    /// queue was full: the link floods faster than the router reads it).
+    pub fn count_rx_overflow(&mut self, id: LinkId, chunks: u64) {
+        if let Some(link) = self.links.get_mut(&id) {
+            link.counters.rx_overflow += chunks;
+        }
+    }
+
     /// One line with every link's counters, for the periodic status log.
     pub fn status_line(&self) -> String {
         let parts: Vec<String> = self

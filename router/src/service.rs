@@ -1,13 +1,16 @@
-//! The tokio side of the router: one task owns the [`RouterCore`], receives bytes from the link
-//! tasks, and hands each decided frame to the destination links' queues (never blocking on a slow
-//! link: a full queue is a counted drop). Also the in-process [`InternalLink`] for components.
+//! The tokio side of the router: one task owns the [`RouterCore`]. Every link has its own bounded
+//! input queue into it and its own bounded output queue out of it, so a flooding, slow or hostile
+//! link loses its own frames (counted), never another link's. Control messages and shutdown travel
+//! apart from the data, so shutdown is never stuck behind a flood. Also the [`InternalLink`].
 
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use tokio::sync::{mpsc, oneshot};
+use tokio::sync::{mpsc, oneshot, watch, Notify};
 use tokio::task::JoinHandle;
-use tokio::time::{Instant, MissedTickBehavior};
+use tokio::time::Instant;
 
 use super::{LinkCounters, LinkId, LinkOptions, RouterCore, RouterOptions, Transmit};
 use crate::mavframe::MessageTable;
@@ -16,12 +19,19 @@ use crate::tlog::TlogWriter;
 /// A frame as the router passes it around: the received bytes, shared by all destinations.
 pub type RawFrame = Arc<[u8]>;
 
-/// Commands queued towards the router task (bounded: link tasks wait when it is busy).
-const COMMAND_QUEUE_LEN: usize = 4096;
+/// Control messages (attach, detach, up/down, reports) queued towards the router task.
+const CONTROL_QUEUE_LEN: usize = 256;
 /// Frames queued towards one link before further frames for it are dropped.
 pub const LINK_QUEUE_LEN: usize = 1024;
+/// Received chunks (a datagram, a read) queued from one link before its further input is dropped
+/// (datagrams) or its reader waits (streams).
+pub const LINK_INPUT_QUEUE_LEN: usize = 64;
 /// Frames an internal component may queue towards the router.
 const INTERNAL_INPUT_QUEUE_LEN: usize = 256;
+/// Chunks taken from one link's input queue before the next link gets its turn.
+const INPUT_BURST: usize = 4;
+/// The status line when no interval is configured: effectively never (a year).
+const NO_STATUS_PERIOD: Duration = Duration::from_secs(365 * 24 * 3600);
 
 /// The router task has stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -33,22 +43,45 @@ pub struct RouterClosed;
 pub struct Outbound {
     pub link: LinkId,
     pub frame: RawFrame,
+    /// The peer's count of frames queued; the link task decrements it once the frame is sent.
+    pub in_flight: Arc<AtomicUsize>,
+}
+
+impl Outbound {
+    /// Marks the frame as taken off the shared queue (sent or given up).
+    pub fn done(&self) {
+        self.in_flight.fetch_sub(1, Ordering::Relaxed);
+    }
 }
 
 /// Where the router puts frames for a link.
 #[derive(Debug, Clone)]
 pub enum LinkSink {
-    /// A task serving several routing links on one queue (UDP server).
-    Tagged(mpsc::Sender<Outbound>),
+    /// A task serving several routing links on one queue (UDP server); each link may have at most
+    /// `quota` frames in it, so one peer cannot fill the queue for the others.
+    Tagged { tx: mpsc::Sender<Outbound>, in_flight: Arc<AtomicUsize>, quota: usize },
     /// A task serving exactly this link.
     Frames(mpsc::Sender<RawFrame>),
 }
 
 impl LinkSink {
-    /// Queues without waiting; false if the queue is full or closed.
+    /// Queues without waiting; false if the link's queue (or quota) is full or closed.
     fn offer(&self, link: LinkId, frame: &RawFrame) -> bool {
         match self {
-            LinkSink::Tagged(tx) => tx.try_send(Outbound { link, frame: frame.clone() }).is_ok(),
+            LinkSink::Tagged { tx, in_flight, quota } => {
+                if in_flight.load(Ordering::Relaxed) >= *quota {
+                    return false;
+                }
+                in_flight.fetch_add(1, Ordering::Relaxed);
+                let out = Outbound { link, frame: frame.clone(), in_flight: in_flight.clone() };
+                match tx.try_send(out) {
+                    Ok(()) => true,
+                    Err(e) => {
+                        e.into_inner().done();
+                        false
+                    }
+                }
+            }
             LinkSink::Frames(tx) => tx.try_send(frame.clone()).is_ok(),
         }
     }
@@ -62,59 +95,96 @@ pub struct LinkReport {
     pub counters: LinkCounters,
 }
 
+/// Bytes received on one link, as queued towards the router.
 #[derive(Debug)]
-enum Command {
-    Attach { options: Box<LinkOptions>, sink: LinkSink, reply: oneshot::Sender<LinkId> },
+struct Chunk {
+    data: Vec<u8>,
+    end_of_input: bool,
+}
+
+/// A link's own input queue into the router (from [`RouterHandle::attach`]).
+#[derive(Debug, Clone)]
+pub struct LinkInput {
+    link: LinkId,
+    tx: mpsc::Sender<Chunk>,
+    /// Chunks dropped because this link's queue was full; folded into its counters by the router.
+    overflow: Arc<AtomicU64>,
+    wake: Arc<Notify>,
+}
+
+impl LinkInput {
+    /// The routing link this input feeds.
+    pub fn link(&self) -> LinkId {
+        self.link
+    }
+
+    /// Queues received bytes without waiting (datagrams): if this link's queue is full the bytes
+    /// are dropped and counted on this link. `end_of_input` for a whole datagram.
+    pub fn offer(&self, data: Vec<u8>, end_of_input: bool) -> Result<(), RouterClosed> {
+        match self.tx.try_send(Chunk { data, end_of_input }) {
+            Ok(()) => {
+                self.wake.notify_one();
+                Ok(())
+            }
+            Err(mpsc::error::TrySendError::Full(_)) => {
+                self.overflow.fetch_add(1, Ordering::Relaxed);
+                Ok(())
+            }
+            Err(mpsc::error::TrySendError::Closed(_)) => Err(RouterClosed),
+        }
+    }
+
+    /// Queues received bytes, waiting for room in this link's own queue (streams: the pressure
+    /// goes back to this link's peer only).
+    pub async fn send(&self, data: Vec<u8>, end_of_input: bool) -> Result<(), RouterClosed> {
+        self.tx.send(Chunk { data, end_of_input }).await.map_err(|_| RouterClosed)?;
+        self.wake.notify_one();
+        Ok(())
+    }
+}
+
+#[derive(Debug)]
+enum Control {
+    Attach { options: Box<LinkOptions>, sink: LinkSink, reply: oneshot::Sender<LinkInput> },
     Detach(LinkId),
     SetUp(LinkId, bool),
-    Bytes { link: LinkId, data: Vec<u8>, end_of_input: bool },
     Report(oneshot::Sender<Vec<LinkReport>>),
-    Shutdown(oneshot::Sender<()>),
 }
 
 /// A cloneable handle for link tasks and components to talk to the router task.
 #[derive(Debug, Clone)]
 pub struct RouterHandle {
-    tx: mpsc::Sender<Command>,
+    control: mpsc::Sender<Control>,
 }
 
 impl RouterHandle {
-    /// Adds a routing link whose frames go to `sink`.
+    /// Adds a routing link whose frames go to `sink`; its received bytes go into the returned
+    /// input, a queue of its own.
     pub async fn attach(
         &self,
         options: LinkOptions,
         sink: LinkSink,
-    ) -> Result<LinkId, RouterClosed> {
-        let (reply, id) = oneshot::channel();
-        self.send(Command::Attach { options: Box::new(options), sink, reply }).await?;
-        id.await.map_err(|_| RouterClosed)
+    ) -> Result<LinkInput, RouterClosed> {
+        let (reply, input) = oneshot::channel();
+        self.send(Control::Attach { options: Box::new(options), sink, reply }).await?;
+        input.await.map_err(|_| RouterClosed)
     }
 
     /// Removes a routing link (a UDP peer gone quiet, a TCP client gone).
     pub async fn detach(&self, link: LinkId) {
         // If the router is gone there is nothing left to detach from.
-        let _ = self.send(Command::Detach(link)).await;
+        let _ = self.send(Control::Detach(link)).await;
     }
 
     /// Marks a link up or down (serial port unplugged, TCP connection lost).
     pub async fn set_up(&self, link: LinkId, up: bool) {
-        let _ = self.send(Command::SetUp(link, up)).await;
-    }
-
-    /// Bytes received on `link`; `end_of_input` for a whole datagram (UDP) or frame (internal).
-    pub async fn bytes(
-        &self,
-        link: LinkId,
-        data: Vec<u8>,
-        end_of_input: bool,
-    ) -> Result<(), RouterClosed> {
-        self.send(Command::Bytes { link, data, end_of_input }).await
+        let _ = self.send(Control::SetUp(link, up)).await;
     }
 
     /// Every link's counters.
     pub async fn counters(&self) -> Result<Vec<LinkReport>, RouterClosed> {
         let (reply, report) = oneshot::channel();
-        self.send(Command::Report(reply)).await?;
+        self.send(Control::Report(reply)).await?;
         report.await.map_err(|_| RouterClosed)
     }
 
@@ -122,12 +192,13 @@ impl RouterHandle {
     pub async fn add_internal_link(&self, name: &str) -> Result<InternalLink, RouterClosed> {
         let (out_tx, out_rx) = mpsc::channel(LINK_QUEUE_LEN);
         let options = LinkOptions { name: name.to_string(), local: true, ..LinkOptions::default() };
-        let id = self.attach(options, LinkSink::Frames(out_tx)).await?;
+        let input = self.attach(options, LinkSink::Frames(out_tx)).await?;
+        let id = input.link();
         let (in_tx, mut in_rx) = mpsc::channel::<Vec<u8>>(INTERNAL_INPUT_QUEUE_LEN);
         let handle = self.clone();
         tokio::spawn(async move {
             while let Some(frame) = in_rx.recv().await {
-                if handle.bytes(id, frame, true).await.is_err() {
+                if input.send(frame, true).await.is_err() {
                     return;
                 }
             }
@@ -136,8 +207,8 @@ impl RouterHandle {
         Ok(InternalLink { id, tx: in_tx, rx: out_rx })
     }
 
-    async fn send(&self, command: Command) -> Result<(), RouterClosed> {
-        self.tx.send(command).await.map_err(|_| RouterClosed)
+    async fn send(&self, command: Control) -> Result<(), RouterClosed> {
+        self.control.send(command).await.map_err(|_| RouterClosed)
     }
 }
 
@@ -165,15 +236,17 @@ pub struct ServiceOptions {
 #[derive(Debug)]
 pub struct Router {
     handle: RouterHandle,
+    shutdown: watch::Sender<bool>,
     task: JoinHandle<()>,
 }
 
 impl Router {
     /// Starts the router task on the current tokio runtime.
     pub fn spawn(options: ServiceOptions) -> Router {
-        let (tx, rx) = mpsc::channel(COMMAND_QUEUE_LEN);
-        let task = tokio::spawn(run(options, rx));
-        Router { handle: RouterHandle { tx }, task }
+        let (control_tx, control_rx) = mpsc::channel(CONTROL_QUEUE_LEN);
+        let (shutdown, shutdown_rx) = watch::channel(false);
+        let task = tokio::spawn(run(options, control_rx, shutdown_rx));
+        Router { handle: RouterHandle { control: control_tx }, shutdown, task }
     }
 
     pub fn handle(&self) -> RouterHandle {
@@ -186,111 +259,196 @@ impl Router {
     }
 
     /// Logs the final status line, flushes the tlog and stops the router task; link tasks end
-    /// when they next talk to it.
+    /// when they next talk to it. The router looks at the shutdown flag between any two chunks
+    /// of input, so this returns within one chunk's work whatever the load.
     pub async fn shutdown(self) {
-        let (reply, done) = oneshot::channel();
-        if self.handle.send(Command::Shutdown(reply)).await.is_ok() {
-            let _ = done.await;
-        }
+        let _ = self.shutdown.send(true);
         let _ = self.task.await;
     }
 }
 
-/// The router task: commands in, frames out, a status line now and then.
-async fn run(mut options: ServiceOptions, mut commands: mpsc::Receiver<Command>) {
-    let mut core = RouterCore::new(options.routing.clone(), MessageTable::propsonar());
-    let mut sinks: std::collections::HashMap<LinkId, LinkSink> = std::collections::HashMap::new();
-    let start = Instant::now();
-    let status_period = if options.status_interval.is_zero() {
-        Duration::from_secs(u64::from(u32::MAX))
-    } else {
-        options.status_interval
-    };
-    let mut status = tokio::time::interval_at(start + status_period, status_period);
-    status.set_missed_tick_behavior(MissedTickBehavior::Delay);
-    loop {
-        tokio::select! {
-            command = commands.recv() => {
-                let Some(command) = command else { break };
-                match command {
-                    Command::Attach { options: link_options, sink, reply } => {
-                        let name = link_options.name.clone();
-                        let id = core.add_link(*link_options);
-                        sinks.insert(id, sink);
-                        tracing::info!(link = %name, id = %id, "link attached");
-                        let _ = reply.send(id);
-                    }
-                    Command::Detach(id) => {
-                        tracing::info!(link = core.link_name(id).unwrap_or("?"), id = %id, "link detached");
-                        core.remove_link(id);
-                        sinks.remove(&id);
-                    }
-                    Command::SetUp(id, up) => {
-                        tracing::info!(link = core.link_name(id).unwrap_or("?"), up, "link state");
-                        core.set_link_up(id, up);
-                    }
-                    Command::Bytes { link, data, end_of_input } => {
-                        core.handle_bytes(start.elapsed(), link, &data, end_of_input);
-                        while let Some(transmit) = core.poll_transmit() {
-                            deliver(&mut core, &sinks, &mut options.tlog, transmit);
-                        }
-                    }
-                    Command::Report(reply) => {
-                        let report = core
-                            .link_ids()
-                            .filter_map(|id| {
-                                let name = core.link_name(id)?.to_string();
-                                Some(LinkReport { id, name, counters: core.counters(id)? })
-                            })
-                            .collect();
-                        let _ = reply.send(report);
-                    }
-                    Command::Shutdown(reply) => {
-                        tracing::info!("final status: {}", core.status_line());
-                        if let Some(tlog) = options.tlog.as_mut() {
-                            if let Err(e) = tlog.flush() {
-                                tracing::warn!("tlog flush failed: {e}");
-                            }
-                        }
-                        let _ = reply.send(());
-                        return;
-                    }
-                }
+/// One link's input queue, as the router task holds it.
+#[derive(Debug)]
+struct InputQueue {
+    link: LinkId,
+    rx: mpsc::Receiver<Chunk>,
+    overflow: Arc<AtomicU64>,
+}
+
+/// The router task's state.
+struct Service {
+    core: RouterCore,
+    sinks: HashMap<LinkId, LinkSink>,
+    inputs: Vec<InputQueue>,
+    /// Where the next round of input starts (round robin over `inputs`).
+    next_input: usize,
+    wake: Arc<Notify>,
+    tlog: Option<TlogWriter<std::io::BufWriter<std::fs::File>>>,
+    start: Instant,
+}
+
+impl Service {
+    fn control(&mut self, command: Control) {
+        match command {
+            Control::Attach { options, sink, reply } => {
+                let name = options.name.clone();
+                let link = self.core.add_link(*options);
+                self.sinks.insert(link, sink);
+                let (tx, rx) = mpsc::channel(LINK_INPUT_QUEUE_LEN);
+                let overflow = Arc::new(AtomicU64::new(0));
+                self.inputs.push(InputQueue { link, rx, overflow: overflow.clone() });
+                tracing::info!(link = %name, id = %link, "link attached");
+                let _ = reply.send(LinkInput { link, tx, overflow, wake: self.wake.clone() });
             }
-            _ = status.tick() => {
-                tracing::info!("status: {}", core.status_line());
-                if let Some(tlog) = options.tlog.as_mut() {
-                    if let Err(e) = tlog.flush() {
-                        tracing::warn!("tlog flush failed, logging stops: {e}");
-                        options.tlog = None;
-                    }
-                }
+            Control::Detach(id) => {
+                tracing::info!(link = self.core.link_name(id).unwrap_or("?"), id = %id, "link detached");
+                self.core.remove_link(id);
+                self.sinks.remove(&id);
+                self.inputs.retain(|input| input.link != id);
+            }
+            Control::SetUp(id, up) => {
+                tracing::info!(link = self.core.link_name(id).unwrap_or("?"), up, "link state");
+                self.core.set_link_up(id, up);
+            }
+            Control::Report(reply) => {
+                self.fold_overflow();
+                let core = &self.core;
+                let report = core
+                    .link_ids()
+                    .filter_map(|id| {
+                        let name = core.link_name(id)?.to_string();
+                        Some(LinkReport { id, name, counters: core.counters(id)? })
+                    })
+                    .collect();
+                let _ = reply.send(report);
             }
         }
     }
-    if let Some(tlog) = options.tlog.as_mut() {
-        let _ = tlog.flush();
+
+    /// Moves the input-queue overflow counts of the link tasks into the links' counters.
+    fn fold_overflow(&mut self) {
+        for input in &self.inputs {
+            let dropped = input.overflow.swap(0, Ordering::Relaxed);
+            if dropped > 0 {
+                self.core.count_rx_overflow(input.link, dropped);
+            }
+        }
+    }
+
+    /// One round over the links' input queues, at most [`INPUT_BURST`] chunks from each; stops
+    /// early when `stop` says so. Returns whether any input was handled.
+    fn input_round(&mut self, stop: &watch::Receiver<bool>) -> bool {
+        let count = self.inputs.len();
+        let mut worked = false;
+        for turn in 0..count {
+            let at = (self.next_input + turn) % count;
+            for _ in 0..INPUT_BURST {
+                let Ok(chunk) = self.inputs[at].rx.try_recv() else { break };
+                let link = self.inputs[at].link;
+                worked = true;
+                self.core.handle_bytes(self.start.elapsed(), link, &chunk.data, chunk.end_of_input);
+                while let Some(transmit) = self.core.poll_transmit() {
+                    self.deliver(transmit);
+                }
+                if *stop.borrow() {
+                    return true;
+                }
+            }
+        }
+        self.next_input = if count == 0 { 0 } else { (self.next_input + 1) % count };
+        worked
+    }
+
+    /// Logs one decided frame and offers it to each destination's queue.
+    fn deliver(&mut self, transmit: Transmit) {
+        tracing::trace!(from = %transmit.from, verdict = ?transmit.verdict, to = ?transmit.destinations, "frame");
+        if let Some(writer) = self.tlog.as_mut() {
+            if let Err(e) = writer.record_now(&transmit.frame) {
+                tracing::warn!("tlog write failed, logging stops: {e}");
+                self.tlog = None;
+            }
+        }
+        for id in transmit.destinations {
+            let delivered = self.sinks.get(&id).is_some_and(|sink| sink.offer(id, &transmit.frame));
+            if !delivered {
+                self.core.tx_failed(id, transmit.frame.len());
+            }
+        }
+    }
+
+    fn status(&mut self) {
+        self.fold_overflow();
+        tracing::info!("status: {}", self.core.status_line());
+        if let Some(tlog) = self.tlog.as_mut() {
+            if let Err(e) = tlog.flush() {
+                tracing::warn!("tlog flush failed, logging stops: {e}");
+                self.tlog = None;
+            }
+        }
+    }
+
+    fn finish(&mut self) {
+        self.fold_overflow();
+        tracing::info!("final status: {}", self.core.status_line());
+        if let Some(tlog) = self.tlog.as_mut() {
+            if let Err(e) = tlog.flush() {
+                tracing::warn!("tlog flush failed: {e}");
+            }
+        }
     }
 }
 
-/// Logs one decided frame and offers it to each destination's queue.
-fn deliver(
-    core: &mut RouterCore,
-    sinks: &std::collections::HashMap<LinkId, LinkSink>,
-    tlog: &mut Option<TlogWriter<std::io::BufWriter<std::fs::File>>>,
-    transmit: Transmit,
+/// The router task: control first, then input round robin, a status line now and then; stops as
+/// soon as the shutdown flag is raised (or every handle is gone).
+async fn run(
+    options: ServiceOptions,
+    mut control: mpsc::Receiver<Control>,
+    mut shutdown: watch::Receiver<bool>,
 ) {
-    tracing::trace!(from = %transmit.from, verdict = ?transmit.verdict, to = ?transmit.destinations, "frame");
-    if let Some(writer) = tlog.as_mut() {
-        if let Err(e) = writer.record_now(&transmit.frame) {
-            tracing::warn!("tlog write failed, logging stops: {e}");
-            *tlog = None;
+    let start = Instant::now();
+    let mut service = Service {
+        core: RouterCore::new(options.routing.clone(), MessageTable::propsonar()),
+        sinks: HashMap::new(),
+        inputs: Vec::new(),
+        next_input: 0,
+        wake: Arc::new(Notify::new()),
+        tlog: options.tlog,
+        start,
+    };
+    let status_period =
+        if options.status_interval.is_zero() { NO_STATUS_PERIOD } else { options.status_interval };
+    let mut next_status = start.checked_add(status_period).unwrap_or(start + NO_STATUS_PERIOD);
+    loop {
+        if *shutdown.borrow() {
+            break;
+        }
+        while let Ok(command) = control.try_recv() {
+            service.control(command);
+        }
+        if Instant::now() >= next_status {
+            service.status();
+            next_status = Instant::now().checked_add(status_period).unwrap_or(next_status);
+        }
+        if service.input_round(&shutdown) {
+            // Let link tasks run between rounds (they share the runtime's threads).
+            tokio::task::yield_now().await;
+            continue;
+        }
+        let wake = service.wake.clone();
+        tokio::select! {
+            biased;
+            changed = shutdown.changed() => {
+                if changed.is_err() {
+                    break;
+                }
+            }
+            command = control.recv() => {
+                let Some(command) = command else { break };
+                service.control(command);
+            }
+            _ = wake.notified() => {}
+            _ = tokio::time::sleep_until(next_status) => {}
         }
     }
-    for id in transmit.destinations {
-        let delivered = sinks.get(&id).is_some_and(|sink| sink.offer(id, &transmit.frame));
-        if !delivered {
-            core.tx_failed(id, transmit.frame.len());
-        }
-    }
+    service.finish();
 }

@@ -8,5 +8,6 @@ mod golden_frame;
 mod message_ids;
 mod params;
 mod roundtrip;
+mod scanner;
 mod upstream;
 mod xml_drift;

@@ -8,7 +8,7 @@ use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
 use tokio::sync::mpsc;
 
 use super::backoff::Backoff;
-use crate::{LinkId, LinkOptions, LinkSink, RawFrame, RouterHandle, LINK_QUEUE_LEN};
+use crate::{LinkInput, LinkOptions, LinkSink, RawFrame, RouterHandle, LINK_QUEUE_LEN};
 
 /// Read buffer: a few frames' worth (the largest frame is 280 bytes).
 const READ_BUF_LEN: usize = 4096;
@@ -25,11 +25,11 @@ pub enum StreamEnd {
 }
 
 /// Pumps until the stream fails. Reading and writing run concurrently so a peer that does not
-/// read (a full pty or socket buffer) never stops the frames coming from it.
+/// read (a full pty or socket buffer) never stops the frames coming from it. Reads wait for room
+/// in this link's own input queue only: a flooding peer slows itself down, nobody else.
 pub async fn pump<S>(
     stream: S,
-    link: LinkId,
-    router: &RouterHandle,
+    input: &LinkInput,
     outbound: &mut mpsc::Receiver<RawFrame>,
 ) -> StreamEnd
 where
@@ -42,7 +42,7 @@ where
             match reader.read(&mut buf).await {
                 Ok(0) => return StreamEnd::Failed(io::ErrorKind::UnexpectedEof.into()),
                 Ok(n) => {
-                    if router.bytes(link, buf[..n].to_vec(), false).await.is_err() {
+                    if input.send(buf[..n].to_vec(), false).await.is_err() {
                         return StreamEnd::RouterClosed;
                     }
                 }
@@ -93,7 +93,8 @@ pub async fn run_reconnecting<S, F, Fut>(
 {
     let (tx, mut outbound) = mpsc::channel(LINK_QUEUE_LEN);
     let name = options.name.clone();
-    let Ok(link) = router.attach(options, LinkSink::Frames(tx)).await else { return };
+    let Ok(input) = router.attach(options, LinkSink::Frames(tx)).await else { return };
+    let link = input.link();
     router.set_up(link, false).await;
     let mut backoff = Backoff::default();
     let mut reported_failure = false;
@@ -104,7 +105,7 @@ pub async fn run_reconnecting<S, F, Fut>(
                 backoff.reset();
                 reported_failure = false;
                 router.set_up(link, true).await;
-                let end = pump(stream, link, &router, &mut outbound).await;
+                let end = pump(stream, &input, &mut outbound).await;
                 router.set_up(link, false).await;
                 match end {
                     StreamEnd::RouterClosed => return,

@@ -39,10 +39,11 @@ pub async fn run_server(listener: TcpListener, options: LinkOptions, router: Rou
         tokio::spawn(async move {
             let (tx, mut outbound) = mpsc::channel(LINK_QUEUE_LEN);
             let name = client_options.name.clone();
-            let Ok(link) = router.attach(client_options, LinkSink::Frames(tx)).await else {
+            let Ok(input) = router.attach(client_options, LinkSink::Frames(tx)).await else {
                 return;
             };
-            let end = pump(stream, link, &router, &mut outbound).await;
+            let link = input.link();
+            let end = pump(stream, &input, &mut outbound).await;
             if let StreamEnd::Failed(e) = end {
                 tracing::info!(link = %name, "tcp client gone ({e})");
             }

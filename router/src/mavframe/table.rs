@@ -5,6 +5,7 @@
 use std::collections::HashMap;
 use std::sync::OnceLock;
 
+use propsonar_dialect::frame_view::CrcExtras;
 use propsonar_dialect::mavlink_core::{MavlinkVersion, Message};
 
 /// Value written into a target field while probing for its offset (any nonzero byte would do).
@@ -74,6 +75,13 @@ impl MessageTable {
     /// Whether no message id is known.
     pub fn is_empty(&self) -> bool {
         self.entries.is_empty()
+    }
+}
+
+impl CrcExtras for MessageTable {
+    #[inline]
+    fn crc_extra(&self, msg_id: u32) -> Option<u8> {
+        self.get(msg_id).map(|info| info.crc_extra)
     }
 }
 

@@ -1,0 +1,291 @@
+//! The linear scanner on hostile streams: 1 MB of magic bytes (0xFE, 0xFD, alternating) and seeded
+//! random bytes with valid frames interleaved; every valid frame is found, the work stays within
+//! `MAX_STEPS_PER_BYTE` per byte, and the output matches a naive rescan-everything reference.
+
+use propsonar_dialect::frame::{frame_crc, HEADER_LEN_V2, IFLAG_SIGNED, SIGNATURE_LEN};
+use propsonar_dialect::frame_view::{is_magic, Header};
+use propsonar_dialect::propsonar::{MavState, HEARTBEAT_DATA};
+use propsonar_dialect::scanner::{Rejection, MAX_STEPS_PER_BYTE};
+use propsonar_dialect::{
+    distance_sensor_from_estimate, encode, sensor_heartbeat, CrcExtras, DialectCrcExtras,
+    DistanceSensorConfig, MavHeader, MavMessage, MavlinkVersion, MessageData, ScanPolicy, Scanned,
+    Scanner, MAX_FRAME_LEN,
+};
+
+/// Seed of every random stream here; printed by the assertions that depend on it.
+const SEED: u64 = 0x5CA7_7E55_0001;
+/// The hostile streams are this long.
+const MEGABYTE: usize = 1 << 20;
+/// Chunk size of the big streams (a socket read).
+const CHUNK_LEN: usize = 4096;
+
+const EXTRAS: DialectCrcExtras<MavMessage> = DialectCrcExtras::new();
+
+/// xorshift64*: deterministic bytes without a dependency.
+struct Rng(u64);
+
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    fn next_u8(&mut self) -> u8 {
+        (self.next_u64() >> 56) as u8
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+}
+
+fn encoded(message: &MavMessage, version: MavlinkVersion, sequence: u8) -> Vec<u8> {
+    let header = MavHeader { system_id: 1, component_id: 158, sequence };
+    let mut buf = [0u8; MAX_FRAME_LEN];
+    let len = encode(version, header, message, &mut buf).expect("encode");
+    buf[..len].to_vec()
+}
+
+/// A few real frames: v1 and v2 heartbeats, a DISTANCE_SENSOR, a signed heartbeat.
+fn catalogue(sequence: u8) -> Vec<Vec<u8>> {
+    let heartbeat = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+        custom_mode: u32::from(sequence),
+        ..sensor_heartbeat(MavState::MAV_STATE_ACTIVE)
+    });
+    let distance = MavMessage::DISTANCE_SENSOR(distance_sensor_from_estimate(
+        &DistanceSensorConfig::default(),
+        u32::from(sequence) * 50,
+        0.5,
+        80,
+        1.0e-4,
+        true,
+    ));
+    let mut signed = encoded(&heartbeat, MavlinkVersion::V2, sequence);
+    signed[2] = IFLAG_SIGNED;
+    let crc_at = HEADER_LEN_V2 + usize::from(signed[1]);
+    let crc = frame_crc(&signed[1..crc_at], <HEARTBEAT_DATA as MessageData>::EXTRA_CRC);
+    signed[crc_at..crc_at + 2].copy_from_slice(&crc.to_le_bytes());
+    signed.extend([0x5A; SIGNATURE_LEN]);
+    vec![
+        encoded(&heartbeat, MavlinkVersion::V1, sequence),
+        encoded(&heartbeat, MavlinkVersion::V2, sequence),
+        encoded(&distance, MavlinkVersion::V2, sequence),
+        signed,
+    ]
+}
+
+/// Everything the scanner hands out for `stream` pushed as fast as it takes it, end of input at
+/// the end; and the scanner afterwards.
+fn scan(policy: ScanPolicy, stream: &[u8]) -> (Vec<(Vec<u8>, bool)>, Scanner) {
+    let mut scanner = Scanner::new(policy);
+    let mut frames = Vec::new();
+    let mut rest = stream;
+    loop {
+        let taken = scanner.push(rest);
+        rest = &rest[taken..];
+        let end_of_input = rest.is_empty();
+        while let Some(event) = scanner.next(&EXTRAS, end_of_input) {
+            if let Scanned::Frame { frame, checked } = event {
+                frames.push((frame.as_bytes().to_vec(), checked));
+            }
+        }
+        if rest.is_empty() {
+            break;
+        }
+    }
+    assert_eq!(scanner.pending(), 0, "end of input leaves nothing pending");
+    (frames, scanner)
+}
+
+/// Feeds in pieces of `chunk` bytes, resolving only at the very end.
+fn scan_chunked(
+    policy: ScanPolicy,
+    stream: &[u8],
+    chunk: usize,
+) -> (Vec<(Vec<u8>, bool)>, Scanner) {
+    let mut scanner = Scanner::new(policy);
+    let mut frames = Vec::new();
+    let pieces: Vec<&[u8]> = stream.chunks(chunk.max(1)).collect();
+    for (i, piece) in pieces.iter().enumerate() {
+        let last = i + 1 == pieces.len();
+        let mut rest = *piece;
+        loop {
+            let taken = scanner.push(rest);
+            rest = &rest[taken..];
+            let end_of_input = last && rest.is_empty();
+            while let Some(event) = scanner.next(&EXTRAS, end_of_input) {
+                if let Scanned::Frame { frame, checked } = event {
+                    frames.push((frame.as_bytes().to_vec(), checked));
+                }
+            }
+            if rest.is_empty() {
+                break;
+            }
+            assert!(taken > 0 || scanner.pending() < MAX_FRAME_LEN, "push made no progress");
+        }
+    }
+    assert_eq!(scanner.pending(), 0, "end of input leaves nothing pending");
+    (frames, scanner)
+}
+
+fn assert_linear(what: &str, scanner: &Scanner, n: usize) {
+    let steps = scanner.steps();
+    assert!(
+        steps <= MAX_STEPS_PER_BYTE * n as u64,
+        "{what}: {steps} steps for {n} bytes ({:.1}/byte) exceeds {MAX_STEPS_PER_BYTE}/byte",
+        steps as f64 / n as f64
+    );
+}
+
+#[test]
+fn a_megabyte_of_magic_bytes_is_linear_and_yields_nothing() {
+    let alternating: Vec<u8> =
+        (0..MEGABYTE).map(|i| if i % 2 == 0 { 0xFE } else { 0xFD }).collect();
+    let streams =
+        [("0xFE", vec![0xFE; MEGABYTE]), ("0xFD", vec![0xFD; MEGABYTE]), ("FE/FD", alternating)];
+    for (name, stream) in &streams {
+        // The decoder policy judges these streams exactly as the router's; a slice is enough.
+        for (policy, len) in [(ScanPolicy::ROUTER, MEGABYTE), (ScanPolicy::DECODER, MEGABYTE / 8)] {
+            let stream = &stream[..len];
+            let (frames, scanner) = scan_chunked(policy, stream, CHUNK_LEN);
+            assert!(frames.is_empty(), "{name} {policy:?}: made up {} frames", frames.len());
+            assert_linear(&format!("{name} {policy:?}"), &scanner, stream.len());
+            assert_eq!(scanner.stats().garbage_bytes(), stream.len() as u64, "{name} {policy:?}");
+        }
+    }
+}
+
+/// Random bytes (a third of them magic) with real frames between; returns the stream and the frames.
+fn noisy_stream(rng: &mut Rng, total_len: usize) -> (Vec<u8>, Vec<Vec<u8>>) {
+    let mut stream = Vec::with_capacity(total_len + MAX_FRAME_LEN);
+    let mut frames = Vec::new();
+    let mut sequence = 0u8;
+    while stream.len() < total_len {
+        for _ in 0..rng.below(300) {
+            let b = match rng.below(6) {
+                0 => 0xFD,
+                1 => 0xFE,
+                _ => rng.next_u8(),
+            };
+            stream.push(b);
+        }
+        let catalogue = catalogue(sequence);
+        let frame = catalogue[rng.below(catalogue.len())].clone();
+        sequence = sequence.wrapping_add(1);
+        stream.extend_from_slice(&frame);
+        frames.push(frame);
+    }
+    (stream, frames)
+}
+
+/// Whether `expected` appears in `got` in order (other frames may sit between).
+fn is_subsequence(expected: &[Vec<u8>], got: &[(Vec<u8>, bool)]) -> bool {
+    let mut want = expected.iter().peekable();
+    for (frame, _) in got {
+        if want.peek() == Some(&frame) {
+            want.next();
+        }
+    }
+    want.peek().is_none()
+}
+
+#[test]
+fn random_bytes_with_frames_interleaved_lose_no_frame_and_stay_linear() {
+    let mut rng = Rng(SEED);
+    let (stream, frames) = noisy_stream(&mut rng, MEGABYTE);
+    for policy in [ScanPolicy::DECODER, ScanPolicy::ROUTER] {
+        for chunk in [CHUNK_LEN, 37] {
+            let (got, scanner) = scan_chunked(policy, &stream, chunk);
+            let checked: Vec<_> = got.iter().filter(|(_, checked)| *checked).cloned().collect();
+            assert!(
+                is_subsequence(&frames, &checked),
+                "seed {SEED:#x} {policy:?} chunk {chunk}: a valid frame was lost"
+            );
+            assert_linear(
+                &format!("seed {SEED:#x} {policy:?} chunk {chunk}"),
+                &scanner,
+                stream.len(),
+            );
+        }
+    }
+}
+
+/// The naive decoder semantics, rescanning from every offset: at a magic byte with a whole frame
+/// of a known id and a good checksum, take it; otherwise move one byte on.
+fn naive_decoder_frames(stream: &[u8]) -> Vec<Vec<u8>> {
+    let mut frames = Vec::new();
+    let mut at = 0;
+    while at < stream.len() {
+        let data = &stream[at..];
+        let whole = Header::parse(data).ok().and_then(|header| {
+            let extra = EXTRAS.crc_extra(header.msg_id)?;
+            let frame = data.get(..header.frame_len())?;
+            propsonar_dialect::frame_view::crc_matches(&header, frame, extra).then_some(frame)
+        });
+        match whole {
+            Some(frame) => {
+                frames.push(frame.to_vec());
+                at += frame.len();
+            }
+            None => at += 1,
+        }
+    }
+    frames
+}
+
+#[test]
+fn decoder_policy_matches_the_naive_reference_on_seeded_noise() {
+    for round in 0..20u64 {
+        let seed = SEED ^ (round << 32);
+        let mut rng = Rng(seed);
+        let (stream, _) = noisy_stream(&mut rng, 20_000);
+        let expected = naive_decoder_frames(&stream);
+        let (got, _) = scan(ScanPolicy::DECODER, &stream);
+        let got: Vec<Vec<u8>> = got.into_iter().map(|(f, _)| f).collect();
+        assert_eq!(got, expected, "seed {seed:#x} all at once");
+        for chunk in [1, 7, 300, stream.len()] {
+            let (got, _) = scan_chunked(ScanPolicy::DECODER, &stream, chunk);
+            let got: Vec<Vec<u8>> = got.into_iter().map(|(f, _)| f).collect();
+            assert_eq!(got, expected, "seed {seed:#x} chunked {chunk}");
+        }
+    }
+}
+
+#[test]
+fn router_policy_does_not_wait_behind_a_false_start() {
+    // A fake v2 header announcing 255 payload bytes, then one real frame; no end of input.
+    let noise = [0xFD, 0xFF, 0x00, 0x00, 0x00, 0x01, 0x01, 0x00, 0x00, 0x00];
+    let real = catalogue(3)[1].clone();
+    let stream = [&noise[..], &real].concat();
+    let mut scanner = Scanner::new(ScanPolicy::ROUTER);
+    assert_eq!(scanner.push(&stream), stream.len());
+    let mut events = Vec::new();
+    while let Some(event) = scanner.next(&EXTRAS, false) {
+        events.push(match event {
+            Scanned::Frame { frame, .. } => Ok(frame.as_bytes().to_vec()),
+            Scanned::Rejected(r) => Err(r),
+        });
+    }
+    assert_eq!(events, vec![Err(Rejection::FalseStart), Ok(real)]);
+    assert_eq!(scanner.pending(), 0);
+    // The decoder policy waits for the 267 bytes instead.
+    let mut scanner = Scanner::new(ScanPolicy::DECODER);
+    scanner.push(&stream);
+    assert!(scanner.next(&EXTRAS, false).is_none());
+}
+
+#[test]
+fn router_policy_passes_cleanly_framed_unknown_ids_unchecked() {
+    let mut vendor = vec![0xFD, 4, 0, 0, 7, 1, 1, 0x10, 0xA4, 0x00, 1, 2, 3, 4]; // id 42000
+    let crc = frame_crc(&vendor[1..], 0);
+    vendor.extend(crc.to_le_bytes());
+    let real = catalogue(1)[0].clone();
+    let stream = [&vendor[..], &real, &vendor, &[0x00, 0x00]].concat();
+    let (got, scanner) = scan(ScanPolicy::ROUTER, &stream);
+    // The last vendor frame is followed by a non-magic byte: not cleanly framed.
+    assert_eq!(got, vec![(vendor.clone(), false), (real.clone(), true)]);
+    assert_eq!(scanner.stats().unchecked, 1);
+    let (got, _) = scan(ScanPolicy::DECODER, &stream);
+    assert_eq!(got, vec![(real, true)]);
+    assert!(stream.iter().filter(|&&b| is_magic(b)).count() >= 3);
+}
