@@ -2,6 +2,10 @@
 //! OUT.bin and prints each message as a JSON line; `frames decode < IN.bin` decodes a byte stream
 //! with this crate's decoder and prints one JSON line per message or error, then the counters.
 //! tests/peers/test_dialect.py checks both directions against pymavlink (mavgen from the same XML).
+//! `frames sign KEY_HEX LINK_ID TIMESTAMP < IN.bin > OUT.bin` signs every MAVLink 2 frame (timestamps
+//! counting up from TIMESTAMP); `frames verify KEY_HEX CLOCK < IN.bin` verifies each signed frame at
+//! local clock CLOCK (10 us units since 2015) and prints one JSON line per frame
+//! (tests/peers/test_signing.py, against pymavlink's signing).
 
 use std::fmt::Write as _;
 use std::io::{Read, Write};
@@ -11,6 +15,7 @@ use propsonar_dialect::delay_series::{DelaySeriesLayout, DelaySeriesSlices};
 use propsonar_dialect::propsonar::{
     MavState, PropsonarExtraction, PropsonarMethod, PropsonarStatusFlags, PROPSONAR_STATUS_DATA,
 };
+use propsonar_dialect::signing::{Signer, SigningKey, Verifier};
 use propsonar_dialect::{
     distance_sensor_from_estimate, encode, sensor_heartbeat, Decoder, DistanceSensorConfig,
     MavHeader, MavMessage, MavlinkVersion, Message, MAX_FRAME_LEN,
@@ -19,15 +24,29 @@ use propsonar_dialect::{
 /// Sender ids of the encoded frames (vehicle sysid 1, MAV_COMP_ID_PERIPHERAL).
 const SYSTEM_ID: u32 = 1;
 const COMPONENT_ID: u8 = 158;
+/// Streams the `verify` mode remembers (more than any test stream has).
+const VERIFY_STREAMS: usize = 16;
+/// Exit code for bad arguments or input (the project's CLI convention).
+const EXIT_BAD_INPUT: u8 = 2;
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.iter().map(String::as_str).collect::<Vec<_>>().as_slice() {
         ["encode", path] => encode_frames(path),
         ["decode"] => decode_stdin(),
+        ["sign", key, link_id, timestamp] => match sign_args(key, link_id, timestamp) {
+            Ok((key, link_id, timestamp)) => sign_stdin(key, link_id, timestamp),
+            Err(error) => return bad_input(&error),
+        },
+        ["verify", key, clock] => match verify_args(key, clock) {
+            Ok((key, clock)) => verify_stdin(key, clock),
+            Err(error) => return bad_input(&error),
+        },
         _ => {
-            eprintln!("usage: frames encode OUT.bin | frames decode < IN.bin");
-            return ExitCode::from(2);
+            return bad_input(
+                "usage: frames encode OUT.bin | frames decode < IN.bin | \
+                 frames sign KEY_HEX LINK_ID TIMESTAMP < IN.bin | frames verify KEY_HEX CLOCK < IN.bin",
+            );
         }
     };
     match result {
@@ -37,6 +56,89 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+fn bad_input(message: &str) -> ExitCode {
+    eprintln!("frames: {message}");
+    ExitCode::from(EXIT_BAD_INPUT)
+}
+
+fn parse_key(hex: &str) -> Result<SigningKey, String> {
+    SigningKey::from_hex(hex.as_bytes()).map_err(|e| format!("bad key: {e}"))
+}
+
+fn parse_number<T: std::str::FromStr>(text: &str, what: &str) -> Result<T, String> {
+    text.parse().map_err(|_| format!("bad {what} `{text}`"))
+}
+
+fn sign_args(key: &str, link_id: &str, timestamp: &str) -> Result<(SigningKey, u8, u64), String> {
+    Ok((parse_key(key)?, parse_number(link_id, "link id")?, parse_number(timestamp, "timestamp")?))
+}
+
+fn verify_args(key: &str, clock: &str) -> Result<(SigningKey, u64), String> {
+    Ok((parse_key(key)?, parse_number(clock, "clock")?))
+}
+
+fn read_stdin() -> Result<Vec<u8>, String> {
+    let mut input = Vec::new();
+    std::io::stdin().read_to_end(&mut input).map_err(|e| format!("cannot read stdin: {e}"))?;
+    Ok(input)
+}
+
+/// Cuts a clean stream of MAVLink 2 frames (no garbage: these are test files) into frames.
+fn split_v2(mut input: &[u8]) -> Result<Vec<&[u8]>, String> {
+    const HEADER_LEN: usize = 10;
+    const CRC_LEN: usize = 2;
+    const SIGNATURE_LEN: usize = 13;
+    let mut frames = Vec::new();
+    while !input.is_empty() {
+        let at = frames.len();
+        let (Some(0xFD), Some(&payload_len), Some(&flags)) =
+            (input.first(), input.get(1), input.get(2))
+        else {
+            return Err(format!("frame {at}: not a MAVLink 2 frame"));
+        };
+        let signature = if flags & 1 != 0 { SIGNATURE_LEN } else { 0 };
+        let len = HEADER_LEN + usize::from(payload_len) + CRC_LEN + signature;
+        let frame = input.get(..len).ok_or(format!("frame {at}: truncated"))?;
+        frames.push(frame);
+        input = &input[len..];
+    }
+    Ok(frames)
+}
+
+fn sign_stdin(key: SigningKey, link_id: u8, timestamp: u64) -> Result<(), String> {
+    let input = read_stdin()?;
+    let mut signer = Signer::new(key, link_id);
+    let mut out = Vec::new();
+    for (at, frame) in split_v2(&input)?.into_iter().enumerate() {
+        let msg_id = u32::from_le_bytes([frame[7], frame[8], frame[9], 0]);
+        let mut buf = [0u8; MAX_FRAME_LEN];
+        buf[..frame.len()].copy_from_slice(frame);
+        let len = signer
+            .sign(&mut buf, frame.len(), MavMessage::extra_crc(msg_id), timestamp)
+            .map_err(|e| format!("frame {at}: {e}"))?;
+        out.extend_from_slice(&buf[..len]);
+    }
+    std::io::stdout().lock().write_all(&out).map_err(|e| e.to_string())
+}
+
+fn verify_stdin(key: SigningKey, clock: u64) -> Result<(), String> {
+    let input = read_stdin()?;
+    let mut verifier = Verifier::<VERIFY_STREAMS>::new(key);
+    let mut stdout = std::io::stdout().lock();
+    for frame in split_v2(&input)? {
+        let (seq, sysid, compid) = (frame[4], frame[5], frame[6]);
+        let line = match verifier.verify(frame, clock) {
+            Ok(block) => format!(
+                "{{\"ok\":true,\"seq\":{seq},\"sysid\":{sysid},\"compid\":{compid},\"link_id\":{},\"timestamp\":{}}}",
+                block.link_id, block.timestamp
+            ),
+            Err(error) => format!("{{\"ok\":false,\"seq\":{seq},\"error\":\"{error}\"}}"),
+        };
+        writeln!(stdout, "{line}").map_err(|e| e.to_string())?;
+    }
+    Ok(())
 }
 
 /// The messages `encode` writes, with the protocol version of each frame.

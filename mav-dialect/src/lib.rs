@@ -10,7 +10,7 @@
 //!   panic), [`FrameWriter`] with sequence numbers. [`decoder`]: byte-fed [`Decoder`].
 //! - [`distance_sensor`]: [`distance_sensor_from_estimate`]. [`delay_series`]: slicing and rebuilding
 //!   PROPSONAR_DELAY_SERIES. [`params`] and [`commands`]: the PARAM names and COMMAND_LONGs the
-//!   sensor serves. [`heartbeat`]: its HEARTBEAT.
+//!   sensor serves. [`heartbeat`]: its HEARTBEAT. [`signing`]: MAVLink 2 signing and replay checks.
 //!
 //! Link budget (MAVLink 2, 8N1; `cargo run -p propsonar-dialect --example link_budget`, output in
 //! docs/results/dialect-link-budget.md): DISTANCE_SENSOR 51 B x 20 Hz + HEARTBEAT 21 B x 1 Hz +
@@ -40,6 +40,7 @@ pub mod distance_sensor;
 pub mod frame;
 pub mod heartbeat;
 pub mod params;
+pub mod signing;
 
 pub use decoder::{DecodeError, DecodedFrame, Decoder, DecoderStats};
 pub use distance_sensor::{distance_sensor_from_estimate, DistanceSensorConfig};
