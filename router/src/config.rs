@@ -2,12 +2,15 @@
 //! and the links. Every problem is reported as one line naming the file, the place and the cause.
 
 use std::path::{Path, PathBuf};
-use std::time::Duration;
+use std::time::{Duration, SystemTime};
 
+use propsonar_dialect::signing::{timestamp_from_unix, SigningKey};
 use serde::Deserialize;
 
 use crate::heartbeat::HeartbeatConfig;
 use crate::link::{LinkConfig, LinkSpec, SpecError, DEFAULT_PEER_TIMEOUT};
+use crate::signing::{LinkSigning, SigningMode};
+use crate::trust::{LinkTrust, TrustOptions, DEFAULT_TAKEOVER_AFTER, DEFAULT_WARN_INTERVAL};
 use crate::{Filter, RouterOptions};
 
 /// Seconds between two status lines unless configured.
@@ -38,6 +41,49 @@ pub struct RouterSection {
     pub status_interval_s: f64,
     /// .tlog file every received frame is written to.
     pub tlog: Option<PathBuf>,
+    /// `[router.trust]`: route pinning and who may report distances.
+    pub trust: TrustSection,
+}
+
+/// `[router.trust]`. Defaults: routes pinned, takeover after 5 s of silence, one warning per
+/// 10 s, DISTANCE_SENSOR only from 1/158 (the propsonar sensor).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrustSection {
+    /// Pin each (sysid, compid) to the first link it is heard on (false: a system seen on two
+    /// links, e.g. radio and cable, is routed to whichever was heard last).
+    pub pin_routes: bool,
+    /// Seconds a pinned (sysid, compid) must be silent on its link before another link may take it.
+    pub takeover_after_s: f64,
+    /// Seconds between two impostor warnings (WARN log line and STATUSTEXT to ground stations).
+    pub warn_interval_s: f64,
+    /// The only (sysid, compid) pairs outside links may send DISTANCE_SENSOR as; [] = anyone.
+    pub distance_sensors: Vec<(u8, u8)>,
+}
+
+impl Default for TrustSection {
+    fn default() -> Self {
+        let recommended = TrustOptions::recommended();
+        TrustSection {
+            pin_routes: recommended.pin_routes,
+            takeover_after_s: DEFAULT_TAKEOVER_AFTER.as_secs_f64(),
+            warn_interval_s: DEFAULT_WARN_INTERVAL.as_secs_f64(),
+            distance_sensors: recommended.distance_sensors,
+        }
+    }
+}
+
+/// A link's `signing = { key_file = "...", mode = "require" }`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SigningSection {
+    /// 32 raw bytes or 64 hex digits (a trailing newline is fine); read at start.
+    pub key_file: PathBuf,
+    /// `require`, `sign-outgoing` or `off`.
+    pub mode: SigningMode,
+    /// Link id in the companion's own signatures on this link (default 0).
+    #[serde(default)]
+    pub link_id: u8,
 }
 
 impl Default for RouterSection {
@@ -47,6 +93,7 @@ impl Default for RouterSection {
             forward_unknown: true,
             status_interval_s: DEFAULT_STATUS_INTERVAL_S,
             tlog: None,
+            trust: TrustSection::default(),
         }
     }
 }
@@ -64,6 +111,14 @@ pub struct LinkSection {
     pub filter_out: Filter,
     /// UDP server: seconds after which a silent peer is forgotten.
     pub peer_timeout_s: Option<f64>,
+    /// A ground-station link: commands and setpoints only from `command_sysids`, and the
+    /// router's warnings go here.
+    #[serde(default)]
+    pub ground_station: bool,
+    /// Sysids a ground-station link may command from (default [255], QGroundControl's).
+    pub command_sysids: Option<Vec<u8>>,
+    /// MAVLink 2 signing on this link.
+    pub signing: Option<SigningSection>,
 }
 
 /// The whole file.
@@ -127,14 +182,26 @@ impl RunConfig {
                 seconds(timeout, "link.peer_timeout_s")?;
             }
         }
+        seconds(self.router.trust.takeover_after_s, "router.trust.takeover_after_s")?;
+        seconds(self.router.trust.warn_interval_s, "router.trust.warn_interval_s")?;
         Ok(())
     }
 
     /// Routing rules from `[router]`.
     pub fn router_options(&self) -> RouterOptions {
+        let trust = &self.router.trust;
+        let or = |s: f64, default| Duration::try_from_secs_f64(s).unwrap_or(default);
         RouterOptions {
             dedup_window: Duration::from_millis(self.router.dedup_window_ms),
             forward_unknown: self.router.forward_unknown,
+            trust: TrustOptions {
+                pin_routes: trust.pin_routes,
+                takeover_after: or(trust.takeover_after_s, DEFAULT_TAKEOVER_AFTER),
+                warn_interval: or(trust.warn_interval_s, DEFAULT_WARN_INTERVAL),
+                distance_sensors: trust.distance_sensors.clone(),
+                statustext_source: (self.heartbeat.system_id, self.heartbeat.component_id),
+            },
+            signing_clock_at_start: signing_clock_now(),
         }
     }
 
@@ -154,10 +221,43 @@ impl RunConfig {
                     Some(s) => seconds(s, "link.peer_timeout_s")?,
                     None => DEFAULT_PEER_TIMEOUT,
                 };
+                link.trust = LinkTrust {
+                    ground_station: section.ground_station,
+                    command_sysids: section
+                        .command_sysids
+                        .clone()
+                        .unwrap_or_else(|| LinkTrust::default().command_sysids),
+                };
+                link.signing = match &section.signing {
+                    Some(signing) => link_signing(&link.name, signing)?,
+                    None => None,
+                };
                 Ok(link)
             })
             .collect()
     }
+}
+
+/// The wall clock as a signing timestamp (10 us units since 2015-01-01 UTC); 0 if the clock is
+/// before 1970.
+pub fn signing_clock_now() -> u64 {
+    timestamp_from_unix(
+        SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).unwrap_or_default(),
+    )
+}
+
+/// Reads a link's signing key (not for `mode = "off"`).
+fn link_signing(name: &str, section: &SigningSection) -> Result<Option<LinkSigning>, ConfigError> {
+    if section.mode == SigningMode::Off {
+        return Ok(None);
+    }
+    let path = section.key_file.display();
+    let bytes = std::fs::read(&section.key_file).map_err(|e| {
+        ConfigError::Invalid(format!("link `{name}`: cannot read signing key {path}: {e}"))
+    })?;
+    let key = SigningKey::from_file_bytes(&bytes)
+        .map_err(|e| ConfigError::Invalid(format!("link `{name}`: signing key {path}: {e}")))?;
+    Ok(Some(LinkSigning { key, mode: section.mode, link_id: section.link_id }))
 }
 
 #[cfg(test)]
@@ -228,5 +328,97 @@ block_msg_ids = [132]
             assert!(message.contains(expected), "{message:?} should contain {expected:?}");
             assert!(!message.contains('\n'), "{message:?} is not one line");
         }
+    }
+
+    /// A file in the temp dir unique to this process and test.
+    fn temp_file(name: &str, content: &[u8]) -> PathBuf {
+        let path = std::env::temp_dir().join(format!("propsonar-{}-{name}", std::process::id()));
+        std::fs::write(&path, content).expect("temp dir is writable");
+        path
+    }
+
+    #[test]
+    fn trust_defaults_are_on_and_follow_the_heartbeat_id() {
+        let config = RunConfig::from_toml("[heartbeat]\nsystem_id = 2\n", "c.toml").expect("valid");
+        let trust = config.router_options().trust;
+        assert!(trust.pin_routes);
+        assert_eq!(trust.takeover_after, DEFAULT_TAKEOVER_AFTER);
+        assert_eq!(trust.distance_sensors, vec![(1, 158)]);
+        assert_eq!(trust.statustext_source, (2, 191));
+        let text = "[router.trust]\npin_routes = false\ntakeover_after_s = 2.5\ndistance_sensors = [[1, 158], [1, 1]]\n";
+        let trust = RunConfig::from_toml(text, "c.toml").expect("valid").router_options().trust;
+        assert!(!trust.pin_routes);
+        assert_eq!(trust.takeover_after, Duration::from_millis(2500));
+        assert_eq!(trust.distance_sensors, vec![(1, 158), (1, 1)]);
+    }
+
+    #[test]
+    fn links_take_ground_station_rules_and_a_signing_key() {
+        let hex = "000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f\n";
+        let key = temp_file("good.key", hex.as_bytes());
+        let text = format!(
+            "[[link]]\nspec = \"udp-server:127.0.0.1:14550\"\nground_station = true\n\
+             command_sysids = [255, 254]\nsigning = {{ key_file = {:?}, mode = \"require\", link_id = 4 }}\n\
+             [[link]]\nspec = \"udp-server:127.0.0.1:14551\"\n",
+            key.display().to_string()
+        );
+        let links = RunConfig::from_toml(&text, "c.toml").and_then(|c| c.link_configs());
+        let links = links.expect("valid links");
+        assert_eq!(
+            links[0].trust,
+            LinkTrust { ground_station: true, command_sysids: vec![255, 254] }
+        );
+        let signing = links[0].signing.as_ref().expect("signing on");
+        assert_eq!((signing.mode, signing.link_id), (SigningMode::Require, 4));
+        let expected: [u8; 32] = std::array::from_fn(|i| i as u8);
+        assert_eq!(signing.key.as_bytes(), &expected);
+        assert_eq!(links[1].trust, LinkTrust::default());
+        assert!(links[1].signing.is_none());
+        let _ = std::fs::remove_file(key);
+    }
+
+    #[test]
+    fn signing_errors_are_one_line_and_name_the_link() {
+        let short = temp_file("short.key", b"abcd\n");
+        let missing = std::env::temp_dir().join("propsonar-no-such.key");
+        let link = |signing: &str| {
+            format!("[[link]]\nspec = \"tcp-server:127.0.0.1:5760\"\nname = \"gcs\"\nsigning = {signing}\n")
+        };
+        let cases = [
+            (
+                link(&format!(
+                    "{{ key_file = {:?}, mode = \"require\" }}",
+                    short.display().to_string()
+                )),
+                "link `gcs`: signing key",
+            ),
+            (
+                link(&format!(
+                    "{{ key_file = {:?}, mode = \"require\" }}",
+                    missing.display().to_string()
+                )),
+                "cannot read signing key",
+            ),
+            (link("{ key_file = \"k\", mode = \"sometimes\" }"), "unknown variant `sometimes`"),
+            (link("{ mode = \"require\" }"), "missing field `key_file`"),
+            (
+                "[router.trust]\ntakeover_after_s = -1\n".to_string(),
+                "router.trust.takeover_after_s",
+            ),
+            ("[router.trust]\nwarn_interval_s = nan\n".to_string(), "router.trust.warn_interval_s"),
+        ];
+        for (text, expected) in cases {
+            let err =
+                RunConfig::from_toml(&text, "c.toml").and_then(|c| c.link_configs().map(|_| c));
+            let message = err.expect_err(&text).to_string();
+            assert!(message.contains(expected), "{message:?} should contain {expected:?}");
+            assert!(!message.contains('\n'), "{message:?} is not one line");
+        }
+        // mode = "off" needs no readable key.
+        let off =
+            link(&format!("{{ key_file = {:?}, mode = \"off\" }}", missing.display().to_string()));
+        let links = RunConfig::from_toml(&off, "c.toml").and_then(|c| c.link_configs());
+        assert!(links.expect("off is valid")[0].signing.is_none());
+        let _ = std::fs::remove_file(short);
     }
 }

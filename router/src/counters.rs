@@ -20,6 +20,28 @@ pub struct LinkCounters {
     pub tx_bytes: u64,
     /// Frames meant for this link that could not go out (link down, queue full, output filter).
     pub tx_dropped: u64,
+    /// Unsigned frames dropped on a link that requires signing.
+    pub unsigned_dropped: u64,
+    /// Frames whose signature did not match the link's key.
+    pub bad_signature: u64,
+    /// Signed frames refused as replays (timestamp not newer, or a new stream too old).
+    pub replayed: u64,
+    /// Frames from a (sysid, compid) pinned to another link (an impostor).
+    pub impostor: u64,
+    /// Commands from a sysid the link may not command from, DISTANCE_SENSOR from a non-sensor.
+    pub not_permitted: u64,
+}
+
+impl LinkCounters {
+    /// Counts a frame refused by the link's signing rules.
+    pub(crate) fn count_signature_drop(&mut self, drop: crate::signing::SignatureDrop) {
+        use crate::signing::SignatureDrop;
+        match drop {
+            SignatureDrop::Unsigned => self.unsigned_dropped += 1,
+            SignatureDrop::BadSignature => self.bad_signature += 1,
+            SignatureDrop::Replayed => self.replayed += 1,
+        }
+    }
 }
 
 /// Human-readable byte count (B, kB, MB; decimal, as network tools print them).
@@ -53,6 +75,15 @@ impl fmt::Display for LinkCounters {
             self.tx_dropped,
             self.bad_crc,
             self.unchecked
-        )
+        )?;
+        // Signing and trust drops only where there are some: most links never have any.
+        let signing = [self.unsigned_dropped, self.bad_signature, self.replayed];
+        if signing.iter().any(|&n| n > 0) {
+            write!(f, " unsigned/badsig/replay {}/{}/{}", signing[0], signing[1], signing[2])?;
+        }
+        if self.impostor + self.not_permitted > 0 {
+            write!(f, " impostor {} denied {}", self.impostor, self.not_permitted)?;
+        }
+        Ok(())
     }
 }

@@ -10,8 +10,10 @@ mod counters;
 mod dedup;
 mod filter;
 mod routing;
+pub mod signing;
 #[cfg(test)]
 mod tests;
+pub mod trust;
 
 #[cfg(feature = "tokio")]
 pub mod config;
@@ -25,7 +27,9 @@ mod service;
 pub use counters::LinkCounters;
 pub use dedup::Dedup;
 pub use filter::Filter;
-pub use routing::{Decision, LinkId, LinkOptions, RouterCore, RouterOptions, Transmit, Verdict};
+pub use routing::{
+    Decision, LinkId, LinkOptions, RouterCore, RouterOptions, Transmit, Verdict, ROUTER_ITSELF,
+};
 #[cfg(feature = "tokio")]
 pub use service::{
     InternalLink, LinkReport, LinkSink, Outbound, RawFrame, Router, RouterClosed, RouterHandle,

@@ -6,6 +6,7 @@
 //! heard; targeted frames go only where the target was heard (target_component 0 = any component;
 //! an exact target heard on several links goes to the one heard most recently, so the target never
 //! gets it twice); unknown targets are dropped; everything else is broadcast.
+//! Signing and trust rules (see `signing` and `trust`) run before a frame may teach the table.
 
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::Arc;
@@ -15,6 +16,8 @@ use super::counters::LinkCounters;
 use super::dedup::Dedup;
 use super::filter::Filter;
 use crate::mavframe::{Frame, FrameError, FrameSplitter, MessageTable, SplitterStats};
+use crate::signing::{LinkSigning, SignatureDrop, SigningState};
+use crate::trust::{ImpostorAlert, LinkTrust, Refusal, Trust, TrustOptions};
 
 /// A link of the router (a serial port, a UDP peer, a TCP client, an in-process component).
 /// Ids are never reused while the router lives.
@@ -39,6 +42,10 @@ pub struct LinkOptions {
     pub filter_in: Filter,
     /// What the router sends to this link.
     pub filter_out: Filter,
+    /// MAVLink 2 signing on this link (`None` = off).
+    pub signing: Option<LinkSigning>,
+    /// Ground-station command rules of this link.
+    pub trust: LinkTrust,
 }
 
 /// Router-wide options.
@@ -49,13 +56,28 @@ pub struct RouterOptions {
     /// Forward frames with message ids outside the dialect (unchecked, broadcast). mavlink-router
     /// does: they may be messages only the ground station and the flight stack know.
     pub forward_unknown: bool,
+    /// Route pinning and who may command or report distances; off by default.
+    pub trust: TrustOptions,
+    /// The signing clock (10 us units since 2015-01-01 UTC) at core time zero: the I/O side reads
+    /// the wall clock once at start, the core adds its own `now`.
+    pub signing_clock_at_start: u64,
 }
 
 impl Default for RouterOptions {
     fn default() -> Self {
-        RouterOptions { dedup_window: Duration::ZERO, forward_unknown: true }
+        RouterOptions {
+            dedup_window: Duration::ZERO,
+            forward_unknown: true,
+            trust: TrustOptions::default(),
+            signing_clock_at_start: 0,
+        }
     }
 }
+
+/// The sender of frames the router makes itself (its STATUSTEXT warnings) in a [`Transmit`].
+pub const ROUTER_ITSELF: LinkId = LinkId(u32::MAX);
+/// Signing clock units (10 us) per microsecond of core time: one every ten.
+const MICROS_PER_SIGNING_UNIT: u128 = 10;
 
 /// What the router did with one frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -74,6 +96,10 @@ pub enum Verdict {
     Unknown,
     /// Not a valid frame (only from [`RouterCore::handle_frame`]; the splitter skips such bytes).
     Invalid(FrameError),
+    /// Refused by the link's signing rules.
+    Signature(SignatureDrop),
+    /// Refused by the trust rules (an impostor, a command or sensor report not allowed).
+    Untrusted(Refusal),
 }
 
 /// The decision for one frame handed in whole.
@@ -91,6 +117,16 @@ pub struct Transmit {
     pub from: LinkId,
     pub verdict: Verdict,
     pub destinations: Vec<LinkId>,
+    /// Destinations that get their own signed copy instead of `frame`: the companion's own frames
+    /// on links that sign (see [`Transmit::frame_for`]).
+    pub signed: Vec<(LinkId, Arc<[u8]>)>,
+}
+
+impl Transmit {
+    /// The bytes to send to destination `link`: its signed copy, else the frame as received.
+    pub fn frame_for(&self, link: LinkId) -> &Arc<[u8]> {
+        self.signed.iter().find(|(id, _)| *id == link).map_or(&self.frame, |(_, frame)| frame)
+    }
 }
 
 #[derive(Debug)]
@@ -101,6 +137,7 @@ struct LinkState {
     /// Splitter counters already folded into `counters`.
     splitter_seen: SplitterStats,
     up: bool,
+    signing: Option<SigningState>,
 }
 
 /// The routing table and the decision logic.
@@ -114,12 +151,17 @@ pub struct RouterCore {
     dedup: Dedup,
     next_id: u32,
     transmits: VecDeque<Transmit>,
+    trust: Trust,
+    /// Sequence number of the router's own STATUSTEXT frames.
+    statustext_seq: u8,
 }
 
 impl RouterCore {
     pub fn new(options: RouterOptions, table: &'static MessageTable) -> Self {
         RouterCore {
             dedup: Dedup::new(options.dedup_window),
+            trust: Trust::new(options.trust.clone()),
+            statustext_seq: 0,
             options,
             table,
             links: BTreeMap::new(),
@@ -134,6 +176,7 @@ impl RouterCore {
         let id = LinkId(self.next_id);
         self.next_id += 1;
         let state = LinkState {
+            signing: options.signing.as_ref().and_then(SigningState::new),
             options,
             counters: LinkCounters::default(),
             splitter: FrameSplitter::new(),
@@ -147,6 +190,7 @@ impl RouterCore {
     /// Removes a link and everything learned on it.
     pub fn remove_link(&mut self, id: LinkId) {
         self.links.remove(&id);
+        self.trust.forget_link(id);
         self.routes.retain(|_, heard| {
             heard.retain(|&(link, _)| link != id);
             !heard.is_empty()
@@ -232,12 +276,14 @@ impl RouterCore {
         let mut splitter = std::mem::take(&mut link.splitter);
         splitter.push(bytes);
         while let Some(frame) = splitter.next_frame(self.table, end_of_input) {
-            let (verdict, destinations) = self.route(now, from, &frame);
+            let (verdict, mut destinations) = self.route(now, from, &frame);
+            let signed = self.sign_own(now, from, &frame, &mut destinations);
             self.transmits.push_back(Transmit {
                 frame: Arc::from(frame.bytes()),
                 from,
                 verdict,
                 destinations,
+                signed,
             });
         }
         if let Some(link) = self.links.get_mut(&from) {
@@ -266,12 +312,24 @@ impl RouterCore {
         link.counters.rx_bytes += frame.bytes().len() as u64;
         link.counters.unchecked += u64::from(!frame.is_checked());
         let from_local = link.options.local;
+        let clock = signing_clock(self.options.signing_clock_at_start, now);
+        if let Some(Err(drop)) =
+            link.signing.as_mut().map(|s| s.check_incoming(frame.bytes(), clock))
+        {
+            link.counters.count_signature_drop(drop);
+            link.counters.rx_dropped += 1;
+            return (Verdict::Signature(drop), Vec::new());
+        }
+        let permitted =
+            if from_local { Ok(()) } else { self.trust.permits(&link.options.trust, &header) };
         let verdict = if !link.options.filter_in.accepts(&header) {
             Some(Verdict::Filtered)
         } else if !frame.is_checked() && !self.options.forward_unknown {
             Some(Verdict::Unknown)
         } else if !from_local && self.heard_on_local_link(source) {
             Some(Verdict::Loop)
+        } else if let Err(refusal) = permitted {
+            Some(Verdict::Untrusted(refusal))
         } else if self.dedup.is_duplicate(now, frame.bytes()) {
             Some(Verdict::Duplicate)
         } else {
@@ -279,7 +337,28 @@ impl RouterCore {
         };
         if let Some(verdict) = verdict {
             self.count_rx_drop(from);
+            if let (Verdict::Untrusted(_), Some(link)) = (verdict, self.links.get_mut(&from)) {
+                link.counters.not_permitted += 1;
+            }
             return (verdict, Vec::new());
+        }
+        match self.trust.claim(now, from, source, frame.is_checked()) {
+            Err(Refusal::Impostor { pinned }) => {
+                self.refuse_impostor(now, from, source, pinned);
+                return (Verdict::Untrusted(Refusal::Impostor { pinned }), Vec::new());
+            }
+            Ok(Some(previous)) => {
+                tracing::info!(
+                    source = ?source,
+                    from = self.link_name(previous).unwrap_or("?"),
+                    to = self.link_name(from).unwrap_or("?"),
+                    "route moved after its link went silent"
+                );
+                if let Some(heard) = self.routes.get_mut(&source) {
+                    heard.retain(|&(link, _)| link != previous);
+                }
+            }
+            Ok(None) | Err(_) => {}
         }
         // Only checksum-verified frames teach the table (an unchecked header may be noise).
         if frame.is_checked() {
@@ -313,6 +392,115 @@ impl RouterCore {
             destinations.push(id);
         }
         (Verdict::Forwarded, destinations)
+    }
+
+    /// Drops an impostor's frame: counted on its link; a rate-limited WARN and a STATUSTEXT to the
+    /// ground stations.
+    fn refuse_impostor(&mut self, now: Duration, from: LinkId, source: (u8, u8), pinned: LinkId) {
+        if let Some(link) = self.links.get_mut(&from) {
+            link.counters.rx_dropped += 1;
+            link.counters.impostor += 1;
+        }
+        let Some(alert) = self.trust.impostor(now, source, pinned, from) else {
+            return;
+        };
+        let claimant = self.link_name(from).unwrap_or("?").to_string();
+        tracing::warn!(
+            source = ?source,
+            claimant = %claimant,
+            pinned = self.link_name(pinned).unwrap_or("?"),
+            suppressed = alert.suppressed,
+            "another link claims a pinned system/component: its frames are dropped"
+        );
+        self.queue_alert(now, &alert, &claimant);
+    }
+
+    /// Queues the router's STATUSTEXT about `alert` for the ground-station links (every other
+    /// outside link if none is marked as one), signed where the link signs.
+    fn queue_alert(&mut self, now: Duration, alert: &ImpostorAlert, claimant: &str) {
+        let text = format!("impostor {}/{} on {claimant}", alert.source.0, alert.source.1);
+        let Some(bytes) = crate::trust::statustext_frame(
+            self.trust.options().statustext_source,
+            self.statustext_seq,
+            &text,
+        ) else {
+            return;
+        };
+        self.statustext_seq = self.statustext_seq.wrapping_add(1);
+        let outside = |l: &LinkState| l.up && !l.options.local;
+        let mut destinations: Vec<LinkId> = self
+            .links
+            .iter()
+            .filter(|(_, l)| outside(l) && l.options.trust.ground_station)
+            .map(|(&id, _)| id)
+            .collect();
+        if destinations.is_empty() {
+            destinations = self
+                .links
+                .iter()
+                .filter(|(&id, l)| outside(l) && id != alert.pinned && id != alert.claimant)
+                .map(|(&id, _)| id)
+                .collect();
+        }
+        let Ok(frame) = Frame::parse(&bytes, self.table) else { return };
+        for id in &destinations {
+            if let Some(link) = self.links.get_mut(id) {
+                link.counters.tx_frames += 1;
+                link.counters.tx_bytes += bytes.len() as u64;
+            }
+        }
+        let signed = self.sign_own(now, ROUTER_ITSELF, &frame, &mut destinations);
+        self.transmits.push_back(Transmit {
+            frame: Arc::from(bytes.as_slice()),
+            from: ROUTER_ITSELF,
+            verdict: Verdict::Forwarded,
+            destinations,
+            signed,
+        });
+    }
+
+    /// Signed copies of a frame the companion itself sent (from a local link, or the router's
+    /// own) for each destination link that signs. The router never signs forwarded frames. A
+    /// destination that signs but cannot take this frame signed (MAVLink 1, unknown message) is
+    /// removed and counted as a tx drop.
+    fn sign_own(
+        &mut self,
+        now: Duration,
+        from: LinkId,
+        frame: &Frame<'_>,
+        destinations: &mut Vec<LinkId>,
+    ) -> Vec<(LinkId, Arc<[u8]>)> {
+        let own = from == ROUTER_ITSELF || self.links.get(&from).is_some_and(|l| l.options.local);
+        if !own {
+            return Vec::new();
+        }
+        let clock = signing_clock(self.options.signing_clock_at_start, now);
+        let crc_extra = self.table.get(frame.header().msg_id).map(|info| info.crc_extra);
+        let mut signed = Vec::new();
+        destinations.retain(|id| {
+            let Some(link) = self.links.get_mut(id) else { return true };
+            let Some(signing) = link.signing.as_mut() else { return true };
+            match crc_extra.and_then(|extra| signing.sign_own(frame.bytes(), extra, clock)) {
+                Some(copy) => {
+                    link.counters.tx_bytes += (copy.len() - frame.bytes().len()) as u64;
+                    signed.push((*id, copy));
+                    true
+                }
+                None => {
+                    link.counters.tx_frames = link.counters.tx_frames.saturating_sub(1);
+                    link.counters.tx_bytes =
+                        link.counters.tx_bytes.saturating_sub(frame.bytes().len() as u64);
+                    link.counters.tx_dropped += 1;
+                    false
+                }
+            }
+        });
+        signed
+    }
+
+    /// The link `source` is pinned to by the trust rules, if pinning is on and it was heard.
+    pub fn pinned_link(&self, source: (u8, u8)) -> Option<LinkId> {
+        self.trust.pinned_link(source)
     }
 
     fn count_rx_drop(&mut self, from: LinkId) {
@@ -352,4 +540,10 @@ impl RouterCore {
         links.dedup();
         links
     }
+}
+
+/// The signing clock at core time `now`: `at_start` plus `now` in 10 us units (capped to 48 bits).
+fn signing_clock(at_start: u64, now: Duration) -> u64 {
+    let units = u64::try_from(now.as_micros() / MICROS_PER_SIGNING_UNIT).unwrap_or(u64::MAX);
+    at_start.saturating_add(units).min(propsonar_dialect::signing::MAX_TIMESTAMP)
 }

@@ -287,8 +287,8 @@ fn deliver(
             *tlog = None;
         }
     }
-    for id in transmit.destinations {
-        let delivered = sinks.get(&id).is_some_and(|sink| sink.offer(id, &transmit.frame));
+    for &id in &transmit.destinations {
+        let delivered = sinks.get(&id).is_some_and(|sink| sink.offer(id, transmit.frame_for(id)));
         if !delivered {
             core.tx_failed(id, transmit.frame.len());
         }

@@ -326,3 +326,5 @@ fn status_line_names_every_link_with_its_counters() {
         assert!(line.contains(name), "{line}");
     }
 }
+
+mod trust_signing;

@@ -18,6 +18,8 @@ use tokio::task::JoinHandle;
 pub use backoff::Backoff;
 pub use spec::{LinkSpec, SpecError};
 
+use crate::signing::LinkSigning;
+use crate::trust::LinkTrust;
 use crate::{Filter, LinkOptions, RouterHandle};
 
 /// A UDP server forgets a peer not heard for this long (several missed 1 Hz heartbeats).
@@ -33,6 +35,10 @@ pub struct LinkConfig {
     pub filter_out: Filter,
     /// UDP server only: when a silent peer is dropped.
     pub peer_timeout: Duration,
+    /// MAVLink 2 signing on this link (`None` = off).
+    pub signing: Option<LinkSigning>,
+    /// Ground-station command rules.
+    pub trust: LinkTrust,
 }
 
 impl LinkConfig {
@@ -44,6 +50,8 @@ impl LinkConfig {
             filter_in: Filter::default(),
             filter_out: Filter::default(),
             peer_timeout: DEFAULT_PEER_TIMEOUT,
+            signing: None,
+            trust: LinkTrust::default(),
         }
     }
 
@@ -53,6 +61,8 @@ impl LinkConfig {
             local: false,
             filter_in: self.filter_in.clone(),
             filter_out: self.filter_out.clone(),
+            signing: self.signing.clone(),
+            trust: self.trust.clone(),
         }
     }
 }

@@ -1,0 +1,268 @@
+//! Trust rules of the routing core (sans-IO): each (sysid, compid) is pinned to the link it was
+//! first heard on, so an impostor elsewhere cannot take its route, and per-link rules say who may
+//! command the vehicle or report distances. Not signing (see `signing`), not filters (`filter`).
+
+use std::collections::BTreeMap;
+use std::time::Duration;
+
+use propsonar_dialect::propsonar::{MavSeverity, STATUSTEXT_DATA};
+// Deprecated messages (MISSION_ITEM, SET_MODE, ...) are still sent by older ground stations.
+#[allow(deprecated)]
+use propsonar_dialect::propsonar::{
+    COMMAND_INT_DATA, COMMAND_LONG_DATA, DISTANCE_SENSOR_DATA, MISSION_ACK_DATA,
+    MISSION_CLEAR_ALL_DATA, MISSION_COUNT_DATA, MISSION_CURRENT_DATA, MISSION_ITEM_DATA,
+    MISSION_ITEM_INT_DATA, MISSION_ITEM_REACHED_DATA, MISSION_REQUEST_DATA,
+    MISSION_REQUEST_INT_DATA, MISSION_REQUEST_LIST_DATA, MISSION_REQUEST_PARTIAL_LIST_DATA,
+    MISSION_SET_CURRENT_DATA, MISSION_WRITE_PARTIAL_LIST_DATA, PARAM_SET_DATA, SET_MODE_DATA,
+    SET_POSITION_TARGET_GLOBAL_INT_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA,
+};
+use propsonar_dialect::{encode, MavHeader, MavMessage, MavlinkVersion, MessageData};
+
+use crate::mavframe::FrameHeader;
+use crate::LinkId;
+
+/// QGroundControl's (and MAVProxy's) default system id.
+pub const GROUND_STATION_SYSID: u8 = 255;
+/// The propsonar sensor's default sender: the vehicle's sysid 1, MAV_COMP_ID_PERIPHERAL (158).
+pub const DEFAULT_SENSOR: (u8, u8) = (1, 158);
+/// A pinned route moves to another link only after its link has been silent this long for that
+/// (sysid, compid): five missed 1 Hz heartbeats, when a ground station already shows it lost.
+pub const DEFAULT_TAKEOVER_AFTER: Duration = Duration::from_secs(5);
+/// At most one impostor warning (log line and STATUSTEXT) per this interval.
+pub const DEFAULT_WARN_INTERVAL: Duration = Duration::from_secs(10);
+
+/// Messages that command the vehicle or change what it does: from a ground-station link only the
+/// link's configured sysids may send them.
+#[allow(deprecated)]
+pub const COMMAND_MSG_IDS: [u32; 19] = [
+    COMMAND_LONG_DATA::ID,
+    COMMAND_INT_DATA::ID,
+    SET_POSITION_TARGET_LOCAL_NED_DATA::ID,
+    SET_POSITION_TARGET_GLOBAL_INT_DATA::ID,
+    SET_MODE_DATA::ID,
+    PARAM_SET_DATA::ID,
+    MISSION_ACK_DATA::ID,
+    MISSION_CLEAR_ALL_DATA::ID,
+    MISSION_COUNT_DATA::ID,
+    MISSION_CURRENT_DATA::ID,
+    MISSION_ITEM_DATA::ID,
+    MISSION_ITEM_INT_DATA::ID,
+    MISSION_ITEM_REACHED_DATA::ID,
+    MISSION_REQUEST_DATA::ID,
+    MISSION_REQUEST_INT_DATA::ID,
+    MISSION_REQUEST_LIST_DATA::ID,
+    MISSION_REQUEST_PARTIAL_LIST_DATA::ID,
+    MISSION_SET_CURRENT_DATA::ID,
+    MISSION_WRITE_PARTIAL_LIST_DATA::ID,
+];
+/// DISTANCE_SENSOR's message id.
+pub const DISTANCE_SENSOR_MSG_ID: u32 = DISTANCE_SENSOR_DATA::ID;
+
+/// Router-wide trust rules. [`TrustOptions::default`] is off (plain mavlink-router behaviour, as
+/// [`crate::RouterOptions::default`]); [`TrustOptions::recommended`] is what the run config uses.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TrustOptions {
+    /// Pin each (sysid, compid) to the first link it is heard on. Off, a system heard on two
+    /// links (a radio next to a cable) is routed to whichever was heard last.
+    pub pin_routes: bool,
+    /// A pinned (sysid, compid) moves to another link once silent this long on its own.
+    pub takeover_after: Duration,
+    /// Minimum time between two impostor warnings (the counters count every frame).
+    pub warn_interval: Duration,
+    /// The only senders outside links may send DISTANCE_SENSOR as; empty = anyone.
+    pub distance_sensors: Vec<(u8, u8)>,
+    /// Sender of the router's STATUSTEXT warnings (the companion's heartbeat id).
+    pub statustext_source: (u8, u8),
+}
+
+impl Default for TrustOptions {
+    fn default() -> Self {
+        TrustOptions {
+            pin_routes: false,
+            takeover_after: DEFAULT_TAKEOVER_AFTER,
+            warn_interval: DEFAULT_WARN_INTERVAL,
+            distance_sensors: Vec::new(),
+            statustext_source: (1, 191),
+        }
+    }
+}
+
+impl TrustOptions {
+    /// Routes pinned, the default sensor the only DISTANCE_SENSOR source.
+    pub fn recommended() -> Self {
+        TrustOptions {
+            pin_routes: true,
+            distance_sensors: vec![DEFAULT_SENSOR],
+            ..TrustOptions::default()
+        }
+    }
+}
+
+/// How a link is trusted. The default is an ordinary link: no command rule.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LinkTrust {
+    /// A ground-station link: commands and setpoints ([`COMMAND_MSG_IDS`]) only from
+    /// `command_sysids`; the router's warnings go to such links.
+    pub ground_station: bool,
+    /// Sysids a ground-station link may command from.
+    pub command_sysids: Vec<u8>,
+}
+
+impl Default for LinkTrust {
+    fn default() -> Self {
+        LinkTrust { ground_station: false, command_sysids: vec![GROUND_STATION_SYSID] }
+    }
+}
+
+/// Why a frame was refused by the trust rules.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Refusal {
+    /// Its (sysid, compid) is pinned to another link that is still talking.
+    Impostor {
+        /// The link the sender is pinned to.
+        pinned: LinkId,
+    },
+    /// A command or setpoint from a sysid the ground-station link is not configured for.
+    CommandNotAllowed,
+    /// DISTANCE_SENSOR from a sender other than the configured sensors.
+    SensorNotAllowed,
+}
+
+/// An impostor warning to send as STATUSTEXT and log (already rate-limited).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ImpostorAlert {
+    pub source: (u8, u8),
+    pub pinned: LinkId,
+    pub claimant: LinkId,
+    /// Impostor frames not warned about since the previous alert.
+    pub suppressed: u64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Pin {
+    link: LinkId,
+    last_heard: Duration,
+}
+
+/// The pins and the warning rate limit.
+#[derive(Debug, Default)]
+pub(crate) struct Trust {
+    options: TrustOptions,
+    pins: BTreeMap<(u8, u8), Pin>,
+    last_warning: Option<Duration>,
+    suppressed: u64,
+}
+
+impl Trust {
+    pub(crate) fn new(options: TrustOptions) -> Self {
+        Trust { options, ..Trust::default() }
+    }
+
+    pub(crate) fn options(&self) -> &TrustOptions {
+        &self.options
+    }
+
+    /// The per-link rules for a frame from an outside link (message type against sender).
+    pub(crate) fn permits(&self, link: &LinkTrust, header: &FrameHeader) -> Result<(), Refusal> {
+        if link.ground_station
+            && COMMAND_MSG_IDS.contains(&header.msg_id)
+            && !link.command_sysids.contains(&header.sysid)
+        {
+            return Err(Refusal::CommandNotAllowed);
+        }
+        let sensors = &self.options.distance_sensors;
+        if header.msg_id == DISTANCE_SENSOR_MSG_ID
+            && !sensors.is_empty()
+            && !sensors.contains(&(header.sysid, header.compid))
+        {
+            return Err(Refusal::SensorNotAllowed);
+        }
+        Ok(())
+    }
+
+    /// Whether `link` may speak as `source` now; `pin` (checksum-verified frames only) records the
+    /// claim: a new source is pinned to `link`, its own link refreshes the pin, and a pin silent
+    /// for `takeover_after` moves. Returns the previous link when a pin moved.
+    pub(crate) fn claim(
+        &mut self,
+        now: Duration,
+        link: LinkId,
+        source: (u8, u8),
+        pin: bool,
+    ) -> Result<Option<LinkId>, Refusal> {
+        if !self.options.pin_routes {
+            return Ok(None);
+        }
+        let takeover_after = self.options.takeover_after;
+        match self.pins.get_mut(&source) {
+            Some(p) if p.link == link => {
+                if pin {
+                    p.last_heard = p.last_heard.max(now);
+                }
+                Ok(None)
+            }
+            Some(p) if now.saturating_sub(p.last_heard) < takeover_after => {
+                Err(Refusal::Impostor { pinned: p.link })
+            }
+            Some(p) => {
+                let previous = p.link;
+                if pin {
+                    *p = Pin { link, last_heard: now };
+                    Ok(Some(previous))
+                } else {
+                    Ok(None)
+                }
+            }
+            None => {
+                if pin {
+                    self.pins.insert(source, Pin { link, last_heard: now });
+                }
+                Ok(None)
+            }
+        }
+    }
+
+    /// Counts an impostor frame; returns an alert when the rate limit lets one through.
+    pub(crate) fn impostor(
+        &mut self,
+        now: Duration,
+        source: (u8, u8),
+        pinned: LinkId,
+        claimant: LinkId,
+    ) -> Option<ImpostorAlert> {
+        let due =
+            self.last_warning.is_none_or(|at| now.saturating_sub(at) >= self.options.warn_interval);
+        if !due {
+            self.suppressed += 1;
+            return None;
+        }
+        self.last_warning = Some(now);
+        let suppressed = std::mem::take(&mut self.suppressed);
+        Some(ImpostorAlert { source, pinned, claimant, suppressed })
+    }
+
+    /// The link a source is pinned to, if any.
+    pub(crate) fn pinned_link(&self, source: (u8, u8)) -> Option<LinkId> {
+        self.pins.get(&source).map(|p| p.link)
+    }
+
+    /// Forgets every pin on a removed link.
+    pub(crate) fn forget_link(&mut self, link: LinkId) {
+        self.pins.retain(|_, p| p.link != link);
+    }
+}
+
+/// One MAVLink 2 STATUSTEXT frame (severity WARNING) from `source`; the text is cut to the
+/// message's 50 bytes. `None` only if the dialect cannot encode it.
+pub(crate) fn statustext_frame(source: (u8, u8), sequence: u8, text: &str) -> Option<Vec<u8>> {
+    let message = MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+        severity: MavSeverity::MAV_SEVERITY_WARNING,
+        text: text.into(),
+        id: 0,
+        chunk_seq: 0,
+    });
+    let header = MavHeader { system_id: u32::from(source.0), component_id: source.1, sequence };
+    let mut buf = [0u8; propsonar_dialect::MAX_FRAME_LEN];
+    let len = encode(MavlinkVersion::V2, header, &message, &mut buf).ok()?;
+    Some(buf[..len].to_vec())
+}
