@@ -62,9 +62,14 @@ struct Net {
 }
 
 fn net(options: RouterOptions) -> Net {
+    net_with(options, link("gcs"))
+}
+
+/// [`net`] with the ground-station link's options given.
+fn net_with(options: RouterOptions, gcs: LinkOptions) -> Net {
     let mut core = RouterCore::new(options, table());
     let autopilot = core.add_link(link("autopilot"));
-    let gcs = core.add_link(link("gcs"));
+    let gcs = core.add_link(gcs);
     let sensor = core.add_link(link("sensor"));
     core.handle_frame(ms(0), autopilot, &heartbeat(0, 1, 1));
     core.handle_frame(ms(1), gcs, &heartbeat(0, 255, 190));

@@ -32,14 +32,7 @@ fn ground_station(name: &str) -> LinkOptions {
 
 /// Autopilot 1/1, a ground-station link with QGC 255/190, the sensor 1/158, each heard once.
 fn trusted_net() -> Net {
-    let mut core = RouterCore::new(trusted(), table());
-    let autopilot = core.add_link(link("autopilot"));
-    let gcs = core.add_link(ground_station("gcs"));
-    let sensor = core.add_link(link("sensor"));
-    core.handle_frame(ms(0), autopilot, &heartbeat(0, 1, 1));
-    core.handle_frame(ms(1), gcs, &heartbeat(0, 255, 190));
-    core.handle_frame(ms(2), sensor, &heartbeat(0, 1, 158));
-    Net { core, autopilot, gcs, sensor }
+    net_with(trusted(), ground_station("gcs"))
 }
 
 /// Every transmit queued so far.
@@ -201,20 +194,19 @@ fn only_the_configured_sensor_may_send_distance_sensor() {
     );
 }
 
-fn signing(mode: SigningMode) -> Option<LinkSigning> {
-    Some(LinkSigning { key: KEY, mode, link_id: 3 })
+/// The autopilot (heard) and a ground-station link that signs with `mode`, link id 3.
+fn signing_net(mode: SigningMode) -> (RouterCore, LinkId, LinkId) {
+    let mut core = RouterCore::new(trusted(), table());
+    let autopilot = core.add_link(link("autopilot"));
+    let signing = Some(LinkSigning { key: KEY, mode, link_id: 3 });
+    let gcs = core.add_link(LinkOptions { signing, ..ground_station("gcs") });
+    core.handle_frame(ms(0), autopilot, &heartbeat(0, 1, 1));
+    (core, autopilot, gcs)
 }
 
 #[test]
 fn a_required_link_drops_unsigned_forged_and_replayed_frames() {
-    let mut core = RouterCore::new(trusted(), table());
-    let autopilot = core.add_link(link("autopilot"));
-    let gcs = core.add_link(LinkOptions {
-        name: "gcs".into(),
-        signing: signing(SigningMode::Require),
-        ..ground_station("gcs")
-    });
-    core.handle_frame(ms(0), autopilot, &heartbeat(0, 1, 1));
+    let (mut core, autopilot, gcs) = signing_net(SigningMode::Require);
     let now = CLOCK_AT_START;
     let arm = |seq| command(seq, (255, 190), (1, 1), MAV_CMD_COMPONENT_ARM_DISARM);
     // Unsigned: dropped, counted.
@@ -258,13 +250,7 @@ fn a_required_link_drops_unsigned_forged_and_replayed_frames() {
 
 #[test]
 fn own_frames_are_signed_where_the_link_signs_and_forwarded_frames_never_are() {
-    let mut core = RouterCore::new(trusted(), table());
-    let plain = core.add_link(link("autopilot"));
-    let signing_gcs = core.add_link(LinkOptions {
-        name: "gcs".into(),
-        signing: signing(SigningMode::SignOutgoing),
-        ..ground_station("gcs")
-    });
+    let (mut core, plain, signing_gcs) = signing_net(SigningMode::SignOutgoing);
     let local = core.add_link(LinkOptions {
         name: "heartbeat".into(),
         local: true,
@@ -298,20 +284,14 @@ fn own_frames_are_signed_where_the_link_signs_and_forwarded_frames_never_are() {
     assert_eq!(&sent[0].frame_for(signing_gcs)[..], &heartbeat(1, 1, 1)[..]);
     assert!(sent[0].signed.is_empty());
     let gcs_counters = core.counters(signing_gcs).expect("gcs");
-    assert_eq!(gcs_counters.tx_frames, 4);
-    assert_eq!(gcs_counters.tx_bytes, 3 * (21 + 13) + 21);
+    // The autopilot's two heartbeats as received, the companion's three signed.
+    assert_eq!(gcs_counters.tx_frames, 5);
+    assert_eq!(gcs_counters.tx_bytes, 2 * 21 + 3 * (21 + 13));
 }
 
 #[test]
 fn sign_outgoing_accepts_unsigned_but_not_forged_frames() {
-    let mut core = RouterCore::new(trusted(), table());
-    let autopilot = core.add_link(link("autopilot"));
-    let gcs = core.add_link(LinkOptions {
-        name: "gcs".into(),
-        signing: signing(SigningMode::SignOutgoing),
-        ..link("gcs")
-    });
-    core.handle_frame(ms(0), autopilot, &heartbeat(0, 1, 1));
+    let (mut core, autopilot, gcs) = signing_net(SigningMode::SignOutgoing);
     assert_eq!(core.handle_frame(ms(1), gcs, &heartbeat(0, 255, 190)), forwarded(vec![autopilot]));
     let mut forged = signed(&heartbeat(1, 255, 190), &KEY, CLOCK_AT_START);
     // A changed timestamp byte (after the CRC, so the CRC still holds): the signature fails.
