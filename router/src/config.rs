@@ -421,4 +421,16 @@ block_msg_ids = [132]
         assert!(links.expect("off is valid")[0].signing.is_none());
         let _ = std::fs::remove_file(short);
     }
+
+    #[test]
+    fn the_trusted_example_config_parses_with_the_default_trust_rules() {
+        let text = include_str!("../../examples/run/trusted.toml");
+        let config = RunConfig::from_toml(text, "trusted.toml").expect("example is valid");
+        assert_eq!(config.router.trust, TrustSection::default());
+        let gcs = &config.links[1];
+        assert!(gcs.ground_station);
+        assert_eq!(gcs.command_sysids, Some(vec![255]));
+        let signing = gcs.signing.as_ref().expect("signing");
+        assert_eq!((signing.mode, signing.link_id), (SigningMode::Require, 1));
+    }
 }
