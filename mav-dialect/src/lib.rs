@@ -12,7 +12,7 @@
 //!   firmware and the router all cut streams with. [`decoder`]: byte-fed [`Decoder`].
 //! - [`distance_sensor`]: [`distance_sensor_from_estimate`]. [`delay_series`]: slicing and rebuilding
 //!   PROPSONAR_DELAY_SERIES. [`params`] and [`commands`]: the PARAM names and COMMAND_LONGs the
-//!   sensor serves. [`heartbeat`]: its HEARTBEAT.
+//!   sensor serves. [`heartbeat`]: its HEARTBEAT. [`signing`]: MAVLink 2 signing and replay checks.
 //!
 //! Link budget (MAVLink 2, 8N1; `cargo run -p propsonar-dialect --example link_budget`, output in
 //! docs/results/dialect-link-budget.md): DISTANCE_SENSOR 51 B x 20 Hz + HEARTBEAT 21 B x 1 Hz +
@@ -44,6 +44,7 @@ pub mod frame_view;
 pub mod heartbeat;
 pub mod params;
 pub mod scanner;
+pub mod signing;
 
 pub use decoder::{DecodeError, DecodedFrame, Decoder, DecoderStats};
 pub use distance_sensor::{distance_sensor_from_estimate, DistanceSensorConfig};

@@ -368,8 +368,9 @@ impl Service {
                 self.tlog = None;
             }
         }
-        for id in transmit.destinations {
-            let delivered = self.sinks.get(&id).is_some_and(|sink| sink.offer(id, &transmit.frame));
+        for &id in &transmit.destinations {
+            let delivered =
+                self.sinks.get(&id).is_some_and(|sink| sink.offer(id, transmit.frame_for(id)));
             if !delivered {
                 self.core.tx_failed(id, transmit.frame.len());
             }
