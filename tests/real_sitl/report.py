@@ -1,0 +1,97 @@
+"""Checks the real-SITL flights against the issue's limits and writes the markdown report.
+
+Usage: report.py RUN_DIR... --out REPORT.md [--strict]
+Each RUN_DIR is what fly.py wrote (summary.json, metrics.json, mission.csv). With --strict the
+exit code is 1 when any limit is missed (the CI tier), else the report only states it.
+"""
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+SS_ERROR_MAX_MM = 5.0
+OVERSHOOT_MAX_PCT = 20.0
+UNDER_LOWEST_TARGET_MAX_M = 0.010
+
+
+def check(run: Path):
+    s = json.loads((run / "summary.json").read_text())
+    m = s.get("metrics") or {}
+    sq = m.get("square") or {}
+    rows = []
+    if (run / "mission.csv").exists():
+        with open(run / "mission.csv") as f:
+            rows = list(csv.DictReader(f))
+    targets = [float(r["target_m"]) for r in rows if r.get("target_m")]
+    truths = [float(r["truth_m"]) for r in rows if r.get("truth_m")]
+    commanded = [float(r["commanded_distance_m"]) for r in rows if r.get("commanded_distance_m")]
+    lowest = min(targets) if targets else None
+    results = []
+
+    def limit(name, ok, value):
+        results.append((name, bool(ok), value))
+
+    limit("took off", s.get("took_off"), s.get("took_off"))
+    limit("distance ingested by the autopilot", s.get("ingested", 0) > 0, s.get("ingested", 0))
+    limit("mission exit code 0", s.get("mission_exit") == 0, s.get("mission_exit"))
+    ss = sq.get("ss_error_mm")
+    limit(f"steady-state error <= {SS_ERROR_MAX_MM} mm", ss is not None and ss <= SS_ERROR_MAX_MM, ss)
+    ov = sq.get("overshoot_pct")
+    limit(f"overshoot <= {OVERSHOOT_MAX_PCT} %", ov is not None and ov <= OVERSHOOT_MAX_PCT, ov)
+    closest = min(truths) if truths else None
+    limit("truly never closer than 10 mm under the lowest target",
+          closest is not None and lowest is not None and closest >= lowest - UNDER_LOWEST_TARGET_MAX_M,
+          closest)
+    min_cmd = min(commanded) if commanded else None
+    min_allowed = s.get("min_distance_m", 0.08)
+    limit("no commanded target inside the minimum distance",
+          min_cmd is not None and min_cmd >= min_allowed - 1e-9, min_cmd)
+    limit("hand-back: hovering in LOITER / Hold", s.get("hold_after"), s.get("hold_after"))
+    return s, sq, results
+
+
+def fmt(v):
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("runs", nargs="+", type=Path)
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--strict", action="store_true")
+    args = ap.parse_args()
+    lines = ["# Real autopilot SITL flights", "",
+             "Command: `bash scripts/checks/45-real-sitl.sh --record` (tests/real_sitl/fly.py per "
+             "autopilot, then tests/real_sitl/report.py). The mission is "
+             "examples/missions/sitl-square.toml; the sensor is `propsonar sitl --sensor-only` "
+             "following the SITL's true state; the vehicle takes off under the test's control and "
+             "`propsonar mission --no-arm` flies the square through GUIDED / OFFBOARD.", ""]
+    failed = 0
+    for run in args.runs:
+        if not (run / "summary.json").exists():
+            lines += [f"## {run.name}", "", "not run (no summary.json)", ""]
+            failed += 1
+            continue
+        s, sq, results = check(run)
+        lines += [f"## {s['flavour']}", "", "| check | measured | ok |", "|---|---|---|"]
+        for name, ok, value in results:
+            lines.append(f"| {name} | {fmt(value)} | {'yes' if ok else '**no**'} |")
+            failed += not ok
+        if sq:
+            lines += ["", "Square metrics (truth reference): " + ", ".join(
+                f"{k} {fmt(v)}" for k, v in sq.items())]
+        lines.append("")
+    args.out.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    if args.strict and failed:
+        print(f"report: {failed} check(s) failed", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
