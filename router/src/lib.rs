@@ -21,6 +21,8 @@ pub mod heartbeat;
 pub mod link;
 #[cfg(feature = "tokio")]
 mod service;
+#[cfg(all(test, feature = "tokio"))]
+mod service_tests;
 
 pub use counters::LinkCounters;
 pub use dedup::Dedup;

@@ -169,6 +169,12 @@ impl RouterCore {
         self.links.get(&id).map(|l| l.options.name.as_str())
     }
 
+    /// Work the link's scanner has done (bytes inspected plus bytes checksummed): linear in the
+    /// bytes received whatever they are (tests and benches check it).
+    pub fn scan_steps(&self, id: LinkId) -> Option<u64> {
+        self.links.get(&id).map(|l| l.splitter.scanner_steps())
+    }
+
     pub fn counters(&self, id: LinkId) -> Option<LinkCounters> {
         self.links.get(&id).map(|l| l.counters)
     }

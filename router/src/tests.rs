@@ -3,7 +3,7 @@
 use std::time::Duration;
 
 use super::*;
-use crate::mavframe::{frame_crc, MessageTable};
+use crate::mavframe::{frame_crc, MessageTable, MAX_FRAME_LEN};
 
 const HEARTBEAT: u32 = 0;
 const COMMAND_LONG: u32 = 76;
@@ -325,4 +325,38 @@ fn status_line_names_every_link_with_its_counters() {
     for name in ["autopilot: rx 2 (42 B) tx 2", "gcs: rx 1", "sensor: rx 1"] {
         assert!(line.contains(name), "{line}");
     }
+}
+
+/// Bytes of 0xFE in the burst of the flood tests (issue 12: 16 KB froze every link for ~48 s).
+const FLOOD_LEN: usize = 16 * 1024;
+
+#[test]
+fn a_16_kb_burst_of_0xfe_on_one_link_leaves_the_others_unaffected() {
+    use propsonar_dialect::scanner::MAX_STEPS_PER_BYTE;
+    let Net { mut core, autopilot, gcs, .. } = net(RouterOptions::default());
+    let noisy = core.add_link(link("noisy"));
+    while core.poll_transmit().is_some() {}
+    // The burst arrives on a stream in socket-read pieces, then the GCS talks.
+    for piece in vec![0xFE; FLOOD_LEN].chunks(4096) {
+        core.handle_bytes(ms(20), noisy, piece, false);
+    }
+    assert!(core.poll_transmit().is_none(), "noise made up a frame");
+    let steps = core.scan_steps(noisy).expect("noisy link");
+    assert!(
+        steps <= MAX_STEPS_PER_BYTE * FLOOD_LEN as u64,
+        "{steps} scanner steps for {FLOOD_LEN} bytes: not linear"
+    );
+    let beat = heartbeat(1, 255, 190);
+    core.handle_bytes(ms(21), gcs, &beat, true);
+    let transmit = core.poll_transmit().expect("the GCS heartbeat is routed");
+    assert_eq!(transmit.frame.to_vec(), beat);
+    assert!(transmit.destinations.contains(&autopilot) && transmit.destinations.contains(&noisy));
+    let arm = command(2, (255, 190), (1, 1), 400);
+    core.handle_bytes(ms(22), gcs, &arm, true);
+    assert_eq!(core.poll_transmit().map(|t| t.destinations), Some(vec![autopilot]));
+    // The noisy link's pending candidate costs it, not the others; its bytes count as garbage
+    // (all but the tail of at most one frame still waiting for bytes).
+    let noisy_counters = core.counters(noisy).expect("noisy link");
+    assert!(noisy_counters.garbage_bytes >= (FLOOD_LEN - MAX_FRAME_LEN) as u64);
+    assert_eq!(core.counters(gcs).map(|c| (c.rx_frames, c.garbage_bytes)), Some((3, 0)));
 }
