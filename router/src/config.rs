@@ -1,6 +1,7 @@
 //! The run config (`propsonar run --config FILE.toml`): router options, the companion heartbeat
 //! and the links. Every problem is reported as one line naming the file, the place and the cause.
 
+use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -12,6 +13,23 @@ use crate::{Filter, RouterOptions};
 
 /// Seconds between two status lines unless configured.
 pub const DEFAULT_STATUS_INTERVAL_S: f64 = 5.0;
+
+/// Accepted ranges of every number of the run config and the `propsonar run` flags: outside them
+/// a value is a one-line error, never a `Duration`/`Instant` overflow or a flood.
+pub mod limits {
+    use std::ops::RangeInclusive;
+
+    /// `--duration-s`: a millisecond up to a year.
+    pub const DURATION_S: RangeInclusive<f64> = 0.001..=365.0 * 24.0 * 3600.0;
+    /// `router.status_interval_s` / `--status-interval-s` (0 = no status line): up to a day.
+    pub const STATUS_INTERVAL_S: RangeInclusive<f64> = 0.1..=24.0 * 3600.0;
+    /// `link.peer_timeout_s`: up to a day.
+    pub const PEER_TIMEOUT_S: RangeInclusive<f64> = 0.1..=24.0 * 3600.0;
+    /// `heartbeat.rate_hz`: MAVLink asks for 1 Hz; beyond 50 Hz it is a flood, not a heartbeat.
+    pub const HEARTBEAT_RATE_HZ: RangeInclusive<f64> = 0.1..=50.0;
+    /// `router.dedup_window_ms` / `--dedup-ms` (0 = off): up to a minute.
+    pub const DEDUP_WINDOW_MS: RangeInclusive<u64> = 0..=60_000;
+}
 
 /// Why a config cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -78,13 +96,60 @@ pub struct RunConfig {
     pub links: Vec<LinkSection>,
 }
 
-/// A non-negative finite number of seconds, or a one-line complaint about `what`.
-pub fn seconds(value: f64, what: &str) -> Result<Duration, ConfigError> {
-    if value.is_finite() && value >= 0.0 {
+/// A number of seconds within `range`, or a one-line complaint about `what`.
+pub fn seconds_within(
+    value: f64,
+    what: &str,
+    range: RangeInclusive<f64>,
+) -> Result<Duration, ConfigError> {
+    if range.contains(&value) {
+        // In range means finite, positive and far below Duration's limit: cannot panic.
         Ok(Duration::from_secs_f64(value))
     } else {
         Err(ConfigError::Invalid(format!(
-            "{what} must be a non-negative number of seconds, got {value}"
+            "{what} must be a number of seconds from {} to {}, got {value}",
+            range.start(),
+            range.end()
+        )))
+    }
+}
+
+/// The status-line interval: 0 (no status line) or within [`limits::STATUS_INTERVAL_S`].
+pub fn status_interval(value: f64, what: &str) -> Result<Duration, ConfigError> {
+    if value == 0.0 {
+        return Ok(Duration::ZERO);
+    }
+    seconds_within(value, what, limits::STATUS_INTERVAL_S).map_err(|_| {
+        ConfigError::Invalid(format!(
+            "{what} must be 0 (no status line) or a number of seconds from {} to {}, got {value}",
+            limits::STATUS_INTERVAL_S.start(),
+            limits::STATUS_INTERVAL_S.end()
+        ))
+    })
+}
+
+/// The de-duplication window in milliseconds, within [`limits::DEDUP_WINDOW_MS`].
+pub fn dedup_window(ms: u64, what: &str) -> Result<Duration, ConfigError> {
+    if limits::DEDUP_WINDOW_MS.contains(&ms) {
+        Ok(Duration::from_millis(ms))
+    } else {
+        Err(ConfigError::Invalid(format!(
+            "{what} must be from {} to {} milliseconds, got {ms}",
+            limits::DEDUP_WINDOW_MS.start(),
+            limits::DEDUP_WINDOW_MS.end()
+        )))
+    }
+}
+
+/// The heartbeat period for `rate_hz` within [`limits::HEARTBEAT_RATE_HZ`].
+pub fn heartbeat_period(rate_hz: f64) -> Result<Duration, ConfigError> {
+    if limits::HEARTBEAT_RATE_HZ.contains(&rate_hz) {
+        Ok(Duration::from_secs_f64(1.0 / rate_hz))
+    } else {
+        Err(ConfigError::Invalid(format!(
+            "heartbeat.rate_hz must be a positive number of Hz from {} to {}, got {rate_hz}",
+            limits::HEARTBEAT_RATE_HZ.start(),
+            limits::HEARTBEAT_RATE_HZ.end()
         )))
     }
 }
@@ -114,17 +179,15 @@ impl RunConfig {
         Self::from_toml(&text, &path.display().to_string())
     }
 
-    fn validate(&self) -> Result<(), ConfigError> {
-        seconds(self.router.status_interval_s, "router.status_interval_s")?;
-        if self.heartbeat.enabled && self.heartbeat.period().is_none() {
-            return Err(ConfigError::Invalid(format!(
-                "heartbeat.rate_hz must be a positive number, got {}",
-                self.heartbeat.rate_hz
-            )));
-        }
+    /// Checks every number against [`limits`] (also run by [`RunConfig::from_toml`]; call it
+    /// again after overriding fields from flags).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        status_interval(self.router.status_interval_s, "router.status_interval_s")?;
+        dedup_window(self.router.dedup_window_ms, "router.dedup_window_ms")?;
+        heartbeat_period(self.heartbeat.rate_hz)?;
         for link in &self.links {
             if let Some(timeout) = link.peer_timeout_s {
-                seconds(timeout, "link.peer_timeout_s")?;
+                seconds_within(timeout, "link.peer_timeout_s", limits::PEER_TIMEOUT_S)?;
             }
         }
         Ok(())
@@ -133,7 +196,9 @@ impl RunConfig {
     /// Routing rules from `[router]`.
     pub fn router_options(&self) -> RouterOptions {
         RouterOptions {
-            dedup_window: Duration::from_millis(self.router.dedup_window_ms),
+            dedup_window: Duration::from_millis(
+                self.router.dedup_window_ms.min(*limits::DEDUP_WINDOW_MS.end()),
+            ),
             forward_unknown: self.router.forward_unknown,
         }
     }
@@ -151,7 +216,7 @@ impl RunConfig {
                 link.filter_in = section.filter_in.clone();
                 link.filter_out = section.filter_out.clone();
                 link.peer_timeout = match section.peer_timeout_s {
-                    Some(s) => seconds(s, "link.peer_timeout_s")?,
+                    Some(s) => seconds_within(s, "link.peer_timeout_s", limits::PEER_TIMEOUT_S)?,
                     None => DEFAULT_PEER_TIMEOUT,
                 };
                 Ok(link)
@@ -227,6 +292,100 @@ block_msg_ids = [132]
             let message = err.expect_err(text).to_string();
             assert!(message.contains(expected), "{message:?} should contain {expected:?}");
             assert!(!message.contains('\n'), "{message:?} is not one line");
+        }
+    }
+
+    /// The values issue 12 found panicking or flooding, and the edges of every range.
+    const EXTREMES: [f64; 9] = [0.0, -1.0, -0.0, f64::NAN, f64::INFINITY, 1e20, 1e-20, 1e9, -1e20];
+
+    /// Every numeric field of the run config, as a TOML document with `value` in it.
+    fn documents(value: &str) -> Vec<(String, &'static str)> {
+        vec![
+            (format!("[router]\nstatus_interval_s = {value}\n"), "router.status_interval_s"),
+            (format!("[heartbeat]\nrate_hz = {value}\n"), "heartbeat.rate_hz"),
+            (
+                format!(
+                    "[[link]]\nspec = \"udp-server:127.0.0.1:14550\"\npeer_timeout_s = {value}\n"
+                ),
+                "link.peer_timeout_s",
+            ),
+        ]
+    }
+
+    fn toml_number(value: f64) -> String {
+        if value.is_nan() {
+            "nan".into()
+        } else if value.is_infinite() {
+            if value > 0.0 {
+                "inf".into()
+            } else {
+                "-inf".into()
+            }
+        } else {
+            format!("{value:?}")
+        }
+    }
+
+    /// Loads `text` and builds everything a run builds from it; must not panic.
+    fn load(text: &str) -> Result<(), ConfigError> {
+        let config = RunConfig::from_toml(text, "x.toml")?;
+        config.link_configs()?;
+        let _ = config.router_options();
+        let _ = config.heartbeat.period();
+        Ok(())
+    }
+
+    #[test]
+    fn extreme_values_are_one_line_errors_naming_the_field() {
+        for value in EXTREMES {
+            for (text, field) in documents(&toml_number(value)) {
+                let zero_means_off = field == "router.status_interval_s" && value == 0.0;
+                match load(&text) {
+                    Ok(()) => assert!(zero_means_off, "{field} = {value} was accepted"),
+                    Err(e) => {
+                        let message = e.to_string();
+                        assert!(message.contains(field), "{message:?} should name {field}");
+                        assert!(!message.contains('\n'), "{message:?} is not one line");
+                    }
+                }
+            }
+        }
+        let flood = RunConfig::from_toml("[heartbeat]\nrate_hz = 1e9\n", "x.toml");
+        assert!(flood.is_err(), "a 1e9 Hz heartbeat is a flood");
+        let dedup =
+            RunConfig::from_toml("[router]\ndedup_window_ms = 9223372036854775807\n", "x.toml");
+        assert!(dedup.expect_err("i64::MAX ms").to_string().contains("router.dedup_window_ms"));
+    }
+
+    #[test]
+    fn values_inside_the_ranges_load() {
+        for (rate_hz, timeout_s, status_s) in [(0.1, 0.1, 0.1), (50.0, 86_400.0, 86_400.0)] {
+            let text = format!(
+                "[router]\nstatus_interval_s = {status_s:?}\n[heartbeat]\nrate_hz = {rate_hz:?}\n\
+                 [[link]]\nspec = \"udp-server:127.0.0.1:14550\"\npeer_timeout_s = {timeout_s:?}\n"
+            );
+            load(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn any_number_in_any_field_loads_or_fails_cleanly(value in proptest::num::f64::ANY) {
+            for (text, field) in documents(&toml_number(value)) {
+                if let Err(e) = load(&text) {
+                    let message = e.to_string();
+                    proptest::prop_assert!(message.contains(field) && !message.contains('\n'), "{}", message);
+                }
+            }
+        }
+
+        #[test]
+        fn any_dedup_window_loads_or_fails_cleanly(ms in proptest::num::u64::ANY) {
+            let text = format!("[router]\ndedup_window_ms = {ms}\n");
+            // TOML integers are i64: beyond that the parser itself says so, on one line.
+            if let Err(e) = load(&text) {
+                proptest::prop_assert!(!e.to_string().contains('\n'));
+            }
         }
     }
 }

@@ -41,10 +41,10 @@ impl Default for HeartbeatConfig {
 }
 
 impl HeartbeatConfig {
-    /// Time between two heartbeats; `None` if the rate is not a positive finite number.
+    /// Time between two heartbeats; `None` if the rate is outside
+    /// [`crate::config::limits::HEARTBEAT_RATE_HZ`].
     pub fn period(&self) -> Option<Duration> {
-        (self.rate_hz.is_finite() && self.rate_hz > 0.0)
-            .then(|| Duration::from_secs_f64(1.0 / self.rate_hz))
+        crate::config::heartbeat_period(self.rate_hz).ok()
     }
 }
 

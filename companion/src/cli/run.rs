@@ -7,7 +7,7 @@ use std::time::Duration;
 use tokio::task::JoinHandle;
 
 use super::{CliError, InputContext};
-use propsonar_router::config::{seconds, RunConfig};
+use propsonar_router::config::{dedup_window, limits, seconds_within, status_interval, RunConfig};
 use propsonar_router::link::{self, LinkConfig, LinkSpec};
 use propsonar_router::tlog::TlogWriter;
 use propsonar_router::{Router, ServiceOptions};
@@ -75,14 +75,19 @@ pub fn plan(args: Args) -> Result<Plan, CliError> {
         config.heartbeat.component_id = compid;
     }
     if let Some(ms) = args.dedup_ms {
+        dedup_window(ms, "--dedup-ms").map_err(CliError::input)?;
         config.router.dedup_window_ms = ms;
     }
     if let Some(s) = args.status_interval_s {
-        seconds(s, "--status-interval-s").map_err(CliError::input)?;
+        status_interval(s, "--status-interval-s").map_err(CliError::input)?;
         config.router.status_interval_s = s;
     }
-    let duration =
-        args.duration_s.map(|s| seconds(s, "--duration-s")).transpose().map_err(CliError::input)?;
+    config.validate().map_err(CliError::input)?;
+    let duration = args
+        .duration_s
+        .map(|s| seconds_within(s, "--duration-s", limits::DURATION_S))
+        .transpose()
+        .map_err(CliError::input)?;
     let mut links = config.link_configs().map_err(CliError::input)?;
     for spec in &args.links {
         let spec: LinkSpec = spec.parse().map_err(CliError::input)?;
@@ -126,17 +131,28 @@ pub async fn start(plan: &Plan) -> Result<Running, CliError> {
     };
     let options = ServiceOptions {
         routing: plan.config.router_options(),
-        status_interval: seconds(plan.config.router.status_interval_s, "router.status_interval_s")
-            .map_err(CliError::input)?,
+        status_interval: status_interval(
+            plan.config.router.status_interval_s,
+            "router.status_interval_s",
+        )
+        .map_err(CliError::input)?,
         tlog,
     };
     let router = Router::spawn(options);
-    let mut tasks = Vec::new();
+    let mut tasks: Vec<JoinHandle<()>> = Vec::new();
     for link_config in &plan.links {
         tracing::info!(link = %link_config.name, spec = %link_config.spec, "starting link");
-        let task = link::start(link_config.clone(), router.handle())
-            .await
-            .map_err(|e| CliError::Runtime(e.into()))?;
+        // A link that cannot bind or listen is bad input (a port in use, an address not ours).
+        let task = match link::start(link_config.clone(), router.handle()).await {
+            Ok(task) => task,
+            Err(e) => {
+                router.shutdown().await;
+                for task in tasks {
+                    task.abort();
+                }
+                return Err(CliError::input(e));
+            }
+        };
         tasks.push(task);
     }
     let heartbeat = &plan.config.heartbeat;
@@ -183,4 +199,63 @@ pub fn run(args: Args) -> Result<(), CliError> {
         running.shutdown().await;
         stopped
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args() -> Args {
+        Args {
+            config: None,
+            links: vec!["udp-server:127.0.0.1:14550".into()],
+            tlog: None,
+            no_heartbeat: false,
+            sysid: None,
+            compid: None,
+            dedup_ms: None,
+            status_interval_s: None,
+            duration_s: None,
+        }
+    }
+
+    /// Issue 12's panicking values and the other extremes, for every numeric flag.
+    const EXTREMES: [f64; 8] =
+        [-1.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e20, 1e-20, 1e9, -0.5];
+
+    fn assert_input_error(result: Result<Plan, CliError>, flag: &str) {
+        match result {
+            Err(CliError::Input(e)) => {
+                let message = e.to_string();
+                assert!(message.contains(flag), "{message:?} should name {flag}");
+                assert!(!message.contains('\n'), "{message:?} is not one line");
+            }
+            Err(other) => panic!("{flag}: not an input error: {other:?}"),
+            Ok(plan) => panic!("{flag}: accepted {plan:?}"),
+        }
+    }
+
+    #[test]
+    fn extreme_flag_values_are_input_errors_not_panics() {
+        for value in EXTREMES {
+            assert_input_error(plan(Args { duration_s: Some(value), ..args() }), "--duration-s");
+            assert_input_error(
+                plan(Args { status_interval_s: Some(value), ..args() }),
+                "--status-interval-s",
+            );
+        }
+        assert_input_error(plan(Args { duration_s: Some(0.0), ..args() }), "--duration-s");
+        assert_input_error(plan(Args { dedup_ms: Some(u64::MAX), ..args() }), "--dedup-ms");
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn any_duration_or_interval_plans_or_fails_cleanly(duration in proptest::num::f64::ANY, interval in proptest::num::f64::ANY) {
+            let result = plan(Args { duration_s: Some(duration), status_interval_s: Some(interval), ..args() });
+            if let Err(e) = result {
+                proptest::prop_assert!(matches!(e, CliError::Input(_)));
+                proptest::prop_assert!(!e.to_string().contains('\n'));
+            }
+        }
+    }
 }
