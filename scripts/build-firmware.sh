@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Cross-builds the firmware for thumbv7em-none-eabihf: the Teensy 4.0 image (firmware/firmware.hex)
-# and the QEMU mps2-an500 harness ELF, then prints flash/RAM use and fails if the Teensy image does
+# Cross-builds the firmware for thumbv7em-none-eabihf: the Teensy 4.0 image (firmware/firmware.hex,
+# with its SHA-256 in firmware/firmware.hex.sha256, checkable by `sha256sum -c` in firmware/) and the QEMU mps2-an500 harness ELF, then prints flash/RAM use and fails if the Teensy image does
 # not fit a Teensy 4.0 (1984 KiB flash; 512 KiB ITCM+DTCM; 512 KiB OCRAM).
 # Usage: scripts/build-firmware.sh [teensy|qemu|all]   (default: all)
 # Toolchain: rustup with the target installed, else Debian's rustc-web + rust-web-src with
@@ -42,7 +42,9 @@ if [ "$what" = all ] || [ "$what" = teensy ]; then
     [ -n "$objcopy" ] || { echo "build-firmware: no objcopy (binutils-arm-none-eabi)" >&2; exit 2; }
     "$objcopy" -O ihex "$elf" firmware.hex
     "$objcopy" -O binary "$elf" "$OUT/propsonar-firmware.bin"
-    echo "build-firmware: firmware/firmware.hex ($(wc -c <firmware.hex) bytes of Intel hex)"
+    sha256sum firmware.hex >firmware.hex.sha256
+    echo "build-firmware: firmware/firmware.hex ($(wc -c <firmware.hex) bytes of Intel hex)," \
+         "SHA-256 $(cut -d' ' -f1 firmware.hex.sha256) in firmware/firmware.hex.sha256"
     python3 - "$elf" "$OUT/propsonar-firmware.bin" <<'PY'
 """Flash and RAM use of the Teensy image, from the ELF section headers (VMA) and the flash image."""
 import struct, sys
