@@ -224,10 +224,28 @@ fn paper_rows<R: Copy>(
         .collect()
 }
 
-/// report.md.
+/// `f` of the value, or "-" when there is none (a cell of a run that failed or was not flown).
+fn cell<T>(x: Option<T>, f: impl Fn(T) -> String) -> String {
+    x.map_or_else(|| "-".into(), f)
+}
+
+/// report.md: the introduction, one section per table, the targets and the list of files.
 pub fn report_markdown(outcomes: &[DemoOutcome], elapsed_s: f64, threads: usize) -> String {
     let m = metrics_json(outcomes);
     let mut s = String::new();
+    write_intro(&mut s, outcomes.len(), elapsed_s, threads);
+    write_square_table(&mut s, &m);
+    write_sine_table(&mut s, &m);
+    write_law_table(&mut s, outcomes);
+    write_estimate_table(&mut s, outcomes);
+    write_fault_table(&mut s, outcomes);
+    write_targets(&mut s, outcomes, &m);
+    let _ = writeln!(s, "\n## Files\n\n- metrics.json: the tables above (means over the three runs)\n- details.json: every run\n- square.png, sine.png: position vs commanded, per feedback (seed 1)\n- estimates-square.png, estimates-sine.png: estimates vs truth (seed 1)\n- heatmap-square-beam.png, heatmap-square-channel.png, heatmap-sine-beam.png, heatmap-sine-channel.png: delay series over time (seed 1)\n");
+    s
+}
+
+/// The title and the paragraph saying what was flown.
+fn write_intro(s: &mut String, runs: usize, elapsed_s: f64, threads: usize) {
     let _ = writeln!(s, "# propsonar demo: closed-loop wall hold in SITL\n");
     let _ = writeln!(
         s,
@@ -237,11 +255,12 @@ each with rangefinder, beam and channel feedback (tracked extraction, the dsp de
 channel-paper (the same methods with the paper's extraction rule: top-3 bins, d = t c / 2, as the paper ran them), three seeded runs (seeds 1, 2, 3; seed 2 on the PX4-like \
 autopilot, 1 and 3 on the ArduPilot-like one). Metrics are judged on the simulated true distance; \
 numbers are means over the three runs (metrics.json). Controller: the default `tracking` law. \
-{} runs in {:.0} s wall clock on {} threads.\n",
-        outcomes.len(),
-        elapsed_s,
-        threads
+{runs} runs in {elapsed_s:.0} s wall clock on {threads} threads.\n"
     );
+}
+
+/// Our square-wave means beside the paper's Table II.
+fn write_square_table(s: &mut String, m: &MetricsJson) {
     let _ = writeln!(s, "## Square wave (paper Table II)\n");
     let _ = writeln!(s, "| Method | SS error v. target | SS std. dev. | Rise time | Overshoot % | paper: SS error | SS std | rise | overshoot |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
@@ -251,13 +270,17 @@ numbers are means over the three runs (metrics.json). Controller: the default `t
         let _ = writeln!(
             s,
             "| {name} | {} mm | {} mm | {} s | {} % | {pe} mm | {ps} mm | {pr} s | {} |",
-            ours.map_or("-".into(), |r| f1(r.ss_error_mm)),
-            ours.map_or("-".into(), |r| f1(r.ss_std_mm)),
-            ours.map_or("-".into(), |r| f2(r.rise_time_s)),
-            ours.map_or("-".into(), |r| f1(r.overshoot_pct)),
+            cell(ours, |r| f1(r.ss_error_mm)),
+            cell(ours, |r| f1(r.ss_std_mm)),
+            cell(ours, |r| f2(r.rise_time_s)),
+            cell(ours, |r| f1(r.overshoot_pct)),
             po.map_or("n/a".into(), |p| format!("{p} %")),
         );
     }
+}
+
+/// Our sine-wave means beside the paper's Table III.
+fn write_sine_table(s: &mut String, m: &MetricsJson) {
     let _ = writeln!(s, "\n## Sine wave (paper Table III)\n");
     let _ = writeln!(s, "| Method | Avg error v. target | Std. dev. | Max error v. target | paper: avg | std | max |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|");
@@ -266,11 +289,28 @@ numbers are means over the three runs (metrics.json). Controller: the default `t
         let _ = writeln!(
             s,
             "| {name} | {} mm | {} mm | {} mm | {pa} mm | {ps} mm | {pm} mm |",
-            ours.map_or("-".into(), |r| f1(r.avg_error_mm)),
-            ours.map_or("-".into(), |r| f1(r.std_mm)),
-            ours.map_or("-".into(), |r| f1(r.max_error_mm)),
+            cell(ours, |r| f1(r.avg_error_mm)),
+            cell(ours, |r| f1(r.std_mm)),
+            cell(ours, |r| f1(r.max_error_mm)),
         );
     }
+}
+
+/// The first seed's run of `test` with feedback `f` and control law `law`, if it succeeded.
+fn seed1_run(
+    outcomes: &[DemoOutcome],
+    test: DemoTest,
+    f: DemoFeedback,
+    law: ControlLaw,
+) -> Option<&propsonar_sitl::world::WorldResult> {
+    outcomes
+        .iter()
+        .find(|o| o.job.test == test && o.job.feedback == f && o.job.law == law && o.job.seed == 1)
+        .and_then(|o| o.result.as_ref().ok())
+}
+
+/// The default (tracking) law against the paper's law on the first seed.
+fn write_law_table(s: &mut String, outcomes: &[DemoOutcome]) {
     let _ =
         writeln!(s, "\n## Default (tracking) law vs the paper's law (seed 1, ArduPilot-like)\n");
     let _ = writeln!(s, "The paper's law: x_c = Kp (x_t - x_p) per estimate, Kp = {}. Same vehicle, sensor and seed.\n", ControllerConfig::default().paper_kp);
@@ -278,34 +318,27 @@ numbers are means over the three runs (metrics.json). Controller: the default `t
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     for f in DemoFeedback::PAPER_TABLE {
         for law in [ControlLaw::Paper, ControlLaw::Tracking] {
-            let pick = |test| {
-                outcomes
-                    .iter()
-                    .find(|o| {
-                        o.job.test == test
-                            && o.job.feedback == f
-                            && o.job.law == law
-                            && o.job.seed == 1
-                    })
-                    .and_then(|o| o.result.as_ref().ok())
-            };
-            let sq = pick(DemoTest::Square).and_then(|r| r.metrics.square);
-            let si = pick(DemoTest::Sine).and_then(|r| r.metrics.sine);
+            let sq = seed1_run(outcomes, DemoTest::Square, f, law).and_then(|r| r.metrics.square);
+            let si = seed1_run(outcomes, DemoTest::Sine, f, law).and_then(|r| r.metrics.sine);
             let _ = writeln!(
                 s,
                 "| {} | {} | {} mm | {} mm | {} s | {} % | {} mm | {} mm | {} mm |",
                 f.name(),
                 law_name(law),
-                sq.map_or("-".into(), |x| f1(x.ss_error_mm)),
-                sq.map_or("-".into(), |x| f1(x.ss_std_mm)),
-                sq.map_or("-".into(), |x| f2(x.rise_time_s)),
-                sq.map_or("-".into(), |x| f1(x.overshoot_pct)),
-                si.map_or("-".into(), |x| f1(x.avg_error_mm)),
-                si.map_or("-".into(), |x| f1(x.std_mm)),
-                si.map_or("-".into(), |x| f1(x.max_error_mm)),
+                cell(sq, |x| f1(x.ss_error_mm)),
+                cell(sq, |x| f1(x.ss_std_mm)),
+                cell(sq, |x| f2(x.rise_time_s)),
+                cell(sq, |x| f1(x.overshoot_pct)),
+                cell(si, |x| f1(x.avg_error_mm)),
+                cell(si, |x| f1(x.std_mm)),
+                cell(si, |x| f1(x.max_error_mm)),
             );
         }
     }
+}
+
+/// What the controller was fed against the truth, per test and feedback.
+fn write_estimate_table(s: &mut String, outcomes: &[DemoOutcome]) {
     let _ = writeln!(
         s,
         "\n## Estimates vs truth (what the controller was fed; default law, all seeds)\n"
@@ -331,7 +364,10 @@ numbers are means over the three runs (metrics.json). Controller: the default `t
             );
         }
     }
-    let min_distance = ControllerConfig::default().min_distance_m;
+}
+
+/// The fault-injection runs: end state, closest approach and what the safety layer did.
+fn write_fault_table(s: &mut String, outcomes: &[DemoOutcome]) {
     let _ = writeln!(s, "\n## Fault injection (beam, tracking law, 60 s square)\n");
     let _ = writeln!(s, "Sensor stalls for 2 s at t = 20 s, 5 % of estimates replaced by confident wrong ones (0.05-1 m), the companion-autopilot link drops for 0.8 s at t = 45 s.\n");
     let _ = writeln!(s, "| Autopilot | End state | min true distance | min commanded distance | stale holds | position holds | outliers rejected | min-distance clamps |");
@@ -344,9 +380,7 @@ numbers are means over the three runs (metrics.json). Controller: the default `t
                 o.job.flavour,
                 r.runner_state,
                 r.min_true_distance_m * 1e3,
-                r.metrics
-                    .min_commanded_distance_m
-                    .map_or("-".into(), |d| format!("{:.1} mm", d * 1e3)),
+                cell(r.metrics.min_commanded_distance_m, |d| format!("{:.1} mm", d * 1e3)),
                 r.count_events(|e| *e == ControlEvent::HoldEntered(HoldReason::EstimateStale)),
                 r.count_events(|e| *e == ControlEvent::HoldEntered(HoldReason::PositionStale)),
                 r.count_events(|e| matches!(
@@ -357,29 +391,30 @@ numbers are means over the three runs (metrics.json). Controller: the default `t
             );
         }
     }
-    // targets
-    let all_ok: Vec<_> = outcomes.iter().filter_map(|o| o.result.as_ref().ok()).collect();
-    let min_true = all_ok.iter().map(|r| r.min_true_distance_m).fold(f64::INFINITY, f64::min);
-    let min_cmd = all_ok
-        .iter()
-        .filter_map(|r| r.metrics.min_commanded_distance_m)
-        .fold(f64::INFINITY, f64::min);
-    let finished = all_ok.iter().filter(|r| r.runner_state == RunnerState::Finished).count();
-    let beam_sq = m.square.get("beam");
-    let beam_si = m.sine.get("beam");
+}
+
+/// The issue-7 targets: the accuracy limits, beam against channel, and the safety rows.
+fn write_targets(s: &mut String, outcomes: &[DemoOutcome], m: &MetricsJson) {
     let _ = writeln!(s, "\n## Targets (issue 7, SITL)\n");
     let _ = writeln!(s, "| Target | Measured | |\n|---|---|---|");
-    // (target, measured, limit, unit, format): measured <= limit meets it.
+    write_limit_rows(s, m);
+    write_beam_vs_channel_rows(s, m);
+    write_safety_rows(s, outcomes);
+}
+
+/// Beam's square and sine means against their limits (measured <= limit meets it).
+fn write_limit_rows(s: &mut String, m: &MetricsJson) {
+    // (target, measured, limit, unit, format)
     type Row = (&'static str, f64, f64, &'static str, fn(f64) -> String);
     let mut rows: Vec<Row> = Vec::new();
-    if let Some(b) = beam_sq {
+    if let Some(b) = m.square.get("beam") {
         rows.extend([
             ("beam square SS error <= 10 mm", b.ss_error_mm, 10.0, "mm", f1 as fn(f64) -> String),
             ("beam square overshoot <= 20 %", b.overshoot_pct, 20.0, "%", f1),
             ("beam square rise time <= 4.6 s", b.rise_time_s, 4.6, "s", f2),
         ]);
     }
-    if let Some(b) = beam_si {
+    if let Some(b) = m.sine.get("beam") {
         rows.extend([
             ("beam sine avg error <= 7.7 mm", b.avg_error_mm, 7.7, "mm", f1 as fn(f64) -> String),
             ("beam sine max error <= 25 mm", b.max_error_mm, 25.0, "mm", f1),
@@ -388,6 +423,10 @@ numbers are means over the three runs (metrics.json). Controller: the default `t
     for (target, value, limit, unit, format) in rows {
         let _ = writeln!(s, "| {target} | {} {unit} | {} |", format(value), check(value <= limit));
     }
+}
+
+/// Beam better than channel in both tests, with each extraction rule.
+fn write_beam_vs_channel_rows(s: &mut String, m: &MetricsJson) {
     for (label, beam, channel) in [
         ("tracked extraction (dsp default)", "beam", "channel"),
         ("the paper's extraction rule", "beam-paper", "channel-paper"),
@@ -404,6 +443,18 @@ numbers are means over the three runs (metrics.json). Controller: the default `t
             f1(b.ss_error_mm), f1(c.ss_error_mm), f1(bs.avg_error_mm), f1(cs.avg_error_mm), check(better)
         );
     }
+}
+
+/// Never inside the minimum distance, and every run finished, over every run incl. faults.
+fn write_safety_rows(s: &mut String, outcomes: &[DemoOutcome]) {
+    let min_distance = ControllerConfig::default().min_distance_m;
+    let all_ok: Vec<_> = outcomes.iter().filter_map(|o| o.result.as_ref().ok()).collect();
+    let min_true = all_ok.iter().map(|r| r.min_true_distance_m).fold(f64::INFINITY, f64::min);
+    let min_cmd = all_ok
+        .iter()
+        .filter_map(|r| r.metrics.min_commanded_distance_m)
+        .fold(f64::INFINITY, f64::min);
+    let finished = all_ok.iter().filter(|r| r.runner_state == RunnerState::Finished).count();
     let _ = writeln!(
         s,
         "| never commanded inside the {:.0} mm minimum, any run incl. faults | min commanded {:.1} mm, min true {:.1} mm | {} |",
@@ -418,6 +469,145 @@ numbers are means over the three runs (metrics.json). Controller: the default `t
         outcomes.len(),
         check(finished == outcomes.len())
     );
-    let _ = writeln!(s, "\n## Files\n\n- metrics.json: the tables above (means over the three runs)\n- details.json: every run\n- square.png, sine.png: position vs commanded, per feedback (seed 1)\n- estimates-square.png, estimates-sine.png: estimates vs truth (seed 1)\n- heatmap-square-beam.png, heatmap-square-channel.png, heatmap-sine-beam.png, heatmap-sine-channel.png: delay series over time (seed 1)\n");
-    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::demo::matrix::demo_jobs;
+    use propsonar_control::mission::LogRow;
+    use propsonar_control::TimedEvent;
+    use propsonar_sitl::world::WorldResult;
+
+    /// A log of `n` rows at 10 Hz whose estimate is off the truth by `error_mm`.
+    fn log(n: usize, error_mm: f64) -> Vec<LogRow> {
+        (0..n)
+            .map(|i| LogRow {
+                time_s: i as f64 * 0.1 - 1.0,
+                target_m: 0.2,
+                estimate_m: Some(0.2 + error_mm * 1e-3),
+                quality: Some(90),
+                truth_m: Some(0.2),
+                rangefinder_m: None,
+                setpoint_forward: Some(0.0),
+                commanded_distance_m: Some(0.2),
+                mode: "active".into(),
+            })
+            .collect()
+    }
+
+    /// Every job of the real matrix with made-up, job-dependent metrics; one run failed and one
+    /// aborted, so the failure paths of the report show too.
+    fn synthetic_outcomes() -> Vec<DemoOutcome> {
+        demo_jobs()
+            .into_iter()
+            .enumerate()
+            .map(|(i, job)| {
+                let k = i as f64;
+                let result = if job.test == DemoTest::Sine
+                    && job.feedback == DemoFeedback::ChannelPaper
+                    && job.seed == 3
+                {
+                    Err("world: synthetic failure".to_string())
+                } else {
+                    let square = (job.test != DemoTest::Sine).then_some(SquareMetrics {
+                        ss_error_mm: 3.0 + k,
+                        ss_std_mm: 1.5 + 0.5 * k,
+                        rise_time_s: 3.0 + 0.01 * k,
+                        overshoot_pct: 2.0 * k,
+                        steps: 4,
+                        steps_not_risen: 0,
+                    });
+                    let sine = (job.test == DemoTest::Sine).then_some(SineMetrics {
+                        avg_error_mm: 4.0 + 0.3 * k,
+                        std_mm: 2.0 + 0.1 * k,
+                        max_error_mm: 20.0 + k,
+                    });
+                    let events = if job.test == DemoTest::Faults {
+                        vec![
+                            ControlEvent::HoldEntered(HoldReason::EstimateStale),
+                            ControlEvent::HoldEntered(HoldReason::PositionStale),
+                            ControlEvent::EstimateRejected(RejectReason::Outlier {
+                                innovation_m: 0.4,
+                            }),
+                            ControlEvent::EstimateRejected(RejectReason::Outlier {
+                                innovation_m: 0.5,
+                            }),
+                        ]
+                    } else {
+                        vec![ControlEvent::Started]
+                    };
+                    Ok(WorldResult {
+                        log: log(20 + i, k - 10.0),
+                        metrics: propsonar_control::mission::MissionMetrics {
+                            square,
+                            sine,
+                            min_distance_m: Some(0.12),
+                            min_commanded_distance_m: Some(0.1 + 0.001 * k),
+                        },
+                        runner_state: if i == 4 {
+                            RunnerState::Engaging
+                        } else {
+                            RunnerState::Finished
+                        },
+                        events: events
+                            .into_iter()
+                            .map(|event| TimedEvent { at_s: 1.0, event })
+                            .collect(),
+                        counters: Default::default(),
+                        min_true_distance_m: 0.09 + 0.001 * k,
+                        mode_changes: Vec::new(),
+                        wire_errors: 0,
+                        delay_series: Vec::new(),
+                        simulated_s: 100.0,
+                        setpoints_sent: 10,
+                    })
+                };
+                DemoOutcome { job, result, wall_clock_s: 1.0 + k }
+            })
+            .collect()
+    }
+
+    /// report.md of the synthetic matrix, captured before report_markdown was split into one
+    /// function per table: the text must not change unless a change of the report is intended.
+    const SYNTHETIC_REPORT: &str = include_str!("../../testdata/demo-report-synthetic.md");
+
+    #[test]
+    fn report_is_byte_identical_to_the_captured_one() {
+        let md = report_markdown(&synthetic_outcomes(), 123.4, 2);
+        assert_eq!(md, SYNTHETIC_REPORT);
+    }
+
+    #[test]
+    fn report_has_every_table_with_one_row_per_cell() {
+        let md = report_markdown(&synthetic_outcomes(), 123.4, 2);
+        let section = |title: &str| {
+            let start = md.find(title).unwrap_or_else(|| panic!("no {title}"));
+            let body = &md[start + title.len()..];
+            let end = body.find("\n## ").unwrap_or(body.len());
+            body[..end].lines().filter(|l| l.starts_with("| ") && !l.starts_with("|---")).count()
+        };
+        // header row + one row per feedback / (feedback, law) / (test, feedback) / flavour
+        assert_eq!(section("## Square wave"), 1 + DemoFeedback::ALL.len());
+        assert_eq!(section("## Sine wave"), 1 + DemoFeedback::ALL.len());
+        assert_eq!(section("## Default (tracking) law"), 1 + 2 * DemoFeedback::PAPER_TABLE.len());
+        assert_eq!(section("## Estimates vs truth"), 1 + 2 * DemoFeedback::ALL.len());
+        assert_eq!(section("## Fault injection"), 1 + 2);
+        assert_eq!(section("## Targets"), 1 + 5 + 2 + 2);
+        // one failed and one unfinished run of 38
+        assert!(md.contains("| every run finished its mission | 36 of 38 | **not met** |"), "{md}");
+    }
+
+    #[test]
+    fn a_cell_without_runs_is_a_dash() {
+        let outcomes: Vec<DemoOutcome> = synthetic_outcomes()
+            .into_iter()
+            .filter(|o| !(o.job.test == DemoTest::Sine && o.job.feedback == DemoFeedback::Beam))
+            .collect();
+        let md = report_markdown(&outcomes, 1.0, 1);
+        assert!(md.contains("| beam | - mm | - mm | - mm | 7.7 mm | 5 mm | 25.1 mm |"), "{md}");
+        // no beam sine means: the sine targets and the beam-vs-channel rows are left out
+        assert!(!md.contains("beam sine avg error"), "{md}");
+        assert!(!md.contains("tracked extraction (dsp default) (square"), "{md}");
+    }
 }
