@@ -1,13 +1,17 @@
 //! The `propsonar` binary: parses the command line and dispatches to `propsonar::cli::*`.
 
+use std::io::IsTerminal;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 use propsonar::cli::CliError;
+
+/// `--version`: the crate version and the git revision it was built from (build.rs).
+const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (git ", env!("PROPSONAR_GIT_REV"), ")");
 
 /// Acoustic wall-distance sensor from propeller noise: estimate, simulate, route MAVLink, hold a wall.
 #[derive(Debug, Parser)]
-#[command(name = "propsonar", version, about)]
+#[command(name = "propsonar", version = VERSION, about)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -30,6 +34,12 @@ enum Command {
     Mission(propsonar::cli::mission::Args),
     /// Mock autopilot (ArduPilot/PX4-like) with simulated vehicle and sensors, or the sensor alone.
     Sitl(propsonar::cli::sitl::Args),
+    /// Print a shell completion script to stdout (for packagers).
+    #[command(hide = true)]
+    Completions(propsonar::cli::manual::CompletionsArgs),
+    /// Write the man pages (propsonar.1 and one per subcommand) into a directory (for packagers).
+    #[command(hide = true)]
+    Man(propsonar::cli::manual::ManArgs),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
@@ -41,15 +51,22 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Demo(args) => propsonar::cli::demo::run(args),
         Command::Mission(args) => propsonar::cli::mission::run(args),
         Command::Sitl(args) => propsonar::cli::sitl::run(args),
+        Command::Completions(args) => propsonar::cli::manual::completions(args, Cli::command()),
+        Command::Man(args) => propsonar::cli::manual::man_pages(args, Cli::command()),
     }
 }
 
 fn main() -> ExitCode {
+    let ansi = propsonar::cli::use_colour(
+        std::io::stderr().is_terminal(),
+        std::env::var_os("NO_COLOR").as_deref(),
+    );
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
         )
+        .with_ansi(ansi)
         .with_writer(std::io::stderr)
         .init();
     let cli = match Cli::try_parse() {

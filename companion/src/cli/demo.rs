@@ -1,9 +1,8 @@
 //! `propsonar demo`: the paper's closed-loop tests in SITL, no hardware, no arguments needed.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
-use super::CliError;
+use super::{parse_threads, progress_bar, show_progress, CliError, MAX_THREADS};
 use propsonar_eval::demo::run_demo;
 
 /// Closed-loop wall hold in SITL: square and sine tests, rangefinder/beam/channel, three runs each.
@@ -12,32 +11,21 @@ pub struct Args {
     /// Output directory for report.md, metrics.json, details.json and the PNG plots.
     #[arg(long, default_value = "propsonar-demo")]
     pub out: PathBuf,
-    /// Worker threads (default: one per core).
-    #[arg(long)]
+    /// Worker threads, 1 to 256 (default: one per core).
+    #[arg(long, value_parser = parse_threads)]
     pub threads: Option<usize>,
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    let threads = args
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()))
-        .max(1);
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let bar = indicatif::ProgressBar::new(1000);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {percent:>3}% {msg}",
-        ) {
-            bar.set_style(style.progress_chars("=> "));
-        }
-        bar
+    let threads = args.threads.unwrap_or_else(|| {
+        std::thread::available_parallelism().map_or(2, |n| n.get()).min(MAX_THREADS)
     });
+    // An unusable output directory is bad input, found before minutes of simulation.
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| CliError::input(format!("--out {}: {e}", args.out.display())))?;
+    let bar = progress_bar();
     let summary = run_demo(&args.out, threads, |fraction, finished| {
-        if let Some(bar) = &bar {
-            bar.set_position((fraction * 1000.0) as u64);
-            if !finished.is_empty() {
-                bar.set_message(finished.to_string());
-            }
-        }
+        show_progress(bar.as_ref(), fraction, finished);
     })
     .map_err(|e| CliError::Runtime(e.into()))?;
     if let Some(bar) = &bar {
