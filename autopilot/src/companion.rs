@@ -12,22 +12,12 @@ use propsonar_control::mission::segments::Mission;
 
 /// Which DISTANCE_SENSOR feeds the controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Feedback {
     /// The acoustic sensor (type ULTRASOUND or anything not a laser).
     Acoustic,
     /// The optical rangefinder (type LASER), the paper's baseline.
     Rangefinder,
-}
-
-impl std::str::FromStr for Feedback {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "acoustic" => Ok(Feedback::Acoustic),
-            "rangefinder" => Ok(Feedback::Rangefinder),
-            other => Err(format!("unknown feedback {other:?} (acoustic, rangefinder)")),
-        }
-    }
 }
 
 /// Session + runner.

@@ -10,20 +10,11 @@ use propsonar_dialect::propsonar::MavAutopilot;
 
 /// Which autopilot the vehicle runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Flavour {
+    #[cfg_attr(feature = "clap", value(name = "ardupilot"))]
     ArduPilot,
     Px4,
-}
-
-impl std::str::FromStr for Flavour {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "ardupilot" => Ok(Flavour::ArduPilot),
-            "px4" => Ok(Flavour::Px4),
-            other => Err(format!("unknown autopilot flavour {other:?} (ardupilot, px4)")),
-        }
-    }
 }
 
 impl std::fmt::Display for Flavour {

@@ -150,3 +150,30 @@ fn completions_and_man_pages_come_from_the_clap_definitions() {
     assert!(demo.contains("threads"), "{demo}");
     assert!(!dir.path().join("propsonar-man.1").exists(), "hidden subcommands get no page");
 }
+
+#[test]
+fn enum_flags_take_exactly_their_names_and_list_them_when_wrong() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mission = dir.path().join("m.toml").display().to_string();
+    let link = "udp-server:127.0.0.1:0";
+    for (args, listed) in [
+        (vec!["mission", &mission, "--link", link, "--law", "pid"], "paper, tracking"),
+        (vec!["mission", &mission, "--link", link, "--output", "thrust"], "position, velocity"),
+        (vec!["mission", &mission, "--link", link, "--feedback", "laser"], "acoustic, rangefinder"),
+        (vec!["mission", &mission, "--link", link, "--law", "Paper"], "paper, tracking"),
+        (vec!["sitl", "--link", link, "--autopilot", "ardu-pilot"], "ardupilot, px4"),
+    ] {
+        let out = propsonar(&args, &[]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        let first = stderr.lines().next().unwrap_or_default();
+        assert!(first.starts_with("error: invalid value"), "{args:?}: {stderr}");
+        assert!(stderr.contains(&format!("[possible values: {listed}]")), "{args:?}: {stderr}");
+    }
+    // the help shows the choices with their descriptions
+    let help = propsonar(&["mission", "--help"], &[]);
+    let help = String::from_utf8_lossy(&help.stdout);
+    for name in ["paper", "tracking", "position", "velocity", "acoustic", "rangefinder"] {
+        assert!(help.contains(name), "mission --help lacks {name}: {help}");
+    }
+}

@@ -28,6 +28,7 @@ pub const PAPER_KP: f64 = 0.55;
 
 /// Which control law computes the setpoints.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum ControlLaw {
     /// The paper's law: x_c = Kp (x_t - x_p), one setpoint per accepted estimate.
@@ -39,19 +40,9 @@ pub enum ControlLaw {
     Tracking,
 }
 
-impl std::str::FromStr for ControlLaw {
-    type Err = ConfigError;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "paper" => Ok(ControlLaw::Paper),
-            "tracking" => Ok(ControlLaw::Tracking),
-            other => Err(ConfigError::UnknownName { what: "control law", name: other.to_string() }),
-        }
-    }
-}
-
 /// What kind of setpoint goes to the autopilot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum OutputKind {
     /// Position targets (do not time out in ArduPilot GUIDED; the only kind PX4 gets from us).
@@ -61,26 +52,12 @@ pub enum OutputKind {
     Velocity,
 }
 
-impl std::str::FromStr for OutputKind {
-    type Err = ConfigError;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "position" => Ok(OutputKind::Position),
-            "velocity" => Ok(OutputKind::Velocity),
-            other => Err(ConfigError::UnknownName { what: "output kind", name: other.to_string() }),
-        }
-    }
-}
-
 /// A configuration value outside its valid range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ConfigError {
     /// A numeric field is out of range or not finite.
     #[error("controller config: {field} = {value} is out of range ({range})")]
     OutOfRange { field: &'static str, value: f64, range: &'static str },
-    /// A name (law, output kind) is not known.
-    #[error("unknown {what} {name:?}")]
-    UnknownName { what: &'static str, name: String },
 }
 
 /// Everything the wall-hold controller needs to know up front.
