@@ -22,7 +22,10 @@ pub mod config;
 pub mod estimator;
 mod extract;
 pub mod fft;
+pub mod framer;
 pub mod geometry;
+#[cfg(feature = "toml")]
+pub mod geometry_file;
 mod phasor;
 mod plan;
 mod refine;
@@ -35,4 +38,5 @@ pub use estimator::{Estimate, Estimator};
 #[cfg(feature = "std")]
 pub use fft::RustFft;
 pub use fft::{Fft, MicroFft};
+pub use framer::{Framer, FramerError, Pushed};
 pub use geometry::{Geometry, GeometryError, MAX_PROPELLERS};

@@ -2,6 +2,8 @@
 //! at the configured hop, with RMS level (dBFS) and clip counts per mic. Knows nothing of DMA or
 //! of the estimator.
 
+use propsonar_dsp::{Framer, Pushed};
+
 /// I2S slot full scale: the mics send two's-complement samples left-justified in 32-bit slots.
 const SLOT_FULL_SCALE: f32 = 2_147_483_648.0;
 /// A sample at or above this magnitude (fraction of full scale, -0.009 dBFS) counts as clipped:
@@ -26,45 +28,31 @@ pub struct FrameLevels {
     pub clipped: [u32; 2],
 }
 
-/// Collects interleaved (front, rear) slots into frames of `frame_len` samples per mic, one
-/// every `hop` samples (hop < frame_len overlaps, hop > frame_len skips samples in between).
+/// Interleaved (front, rear) slots -> frames of `frame_len` samples per mic every `hop` samples
+/// (the framing is propsonar-dsp's [`Framer`]), with each frame's levels and clip counts.
 #[derive(Debug)]
 pub struct FrameAssembler {
-    front: [f32; MAX_FRAME_LEN],
-    rear: [f32; MAX_FRAME_LEN],
-    frame_len: usize,
-    hop: usize,
-    filled: usize,
-    skip: usize,
+    framer: Framer<2, MAX_FRAME_LEN>,
     clipped: [u32; 2],
 }
 
 impl FrameAssembler {
     /// `frame_len` is clamped to 1..=MAX_FRAME_LEN and `hop` to at least 1.
     pub fn new(frame_len: usize, hop: usize) -> Self {
-        FrameAssembler {
-            front: [0.0; MAX_FRAME_LEN],
-            rear: [0.0; MAX_FRAME_LEN],
-            frame_len: frame_len.clamp(1, MAX_FRAME_LEN),
-            hop: hop.max(1),
-            filled: 0,
-            skip: 0,
-            clipped: [0; 2],
-        }
+        FrameAssembler { framer: Framer::clamped(frame_len, hop), clipped: [0; 2] }
     }
 
     pub fn frame_len(&self) -> usize {
-        self.frame_len
+        self.framer.frame_len()
     }
 
     pub fn hop(&self) -> usize {
-        self.hop
+        self.framer.hop()
     }
 
     /// Forgets the partial frame (after lost audio, so no frame spans a gap).
     pub fn reset(&mut self) {
-        self.filled = 0;
-        self.skip = 0;
+        self.framer.reset();
     }
 
     /// Feeds interleaved slots (an odd trailing slot is ignored); calls `on_frame` for every
@@ -75,37 +63,21 @@ impl FrameAssembler {
         mut on_frame: impl FnMut(&[f32], &[f32], FrameLevels),
     ) {
         for pair in slots.chunks_exact(2) {
-            if self.skip > 0 {
-                self.skip -= 1;
+            let (f, r) = (slot_to_sample(pair[0]), slot_to_sample(pair[1]));
+            let pushed = self.framer.push_sample([f, r]);
+            if pushed == Pushed::Skipped {
                 continue;
             }
-            let (f, r) = (slot_to_sample(pair[0]), slot_to_sample(pair[1]));
             self.clipped[0] += u32::from(f.abs() >= CLIP_LEVEL);
             self.clipped[1] += u32::from(r.abs() >= CLIP_LEVEL);
-            self.front[self.filled] = f;
-            self.rear[self.filled] = r;
-            self.filled += 1;
-            if self.filled == self.frame_len {
-                let n = self.frame_len;
+            if pushed == Pushed::Frame {
+                let [front, rear] = self.framer.frame();
                 let levels = FrameLevels {
-                    rms_dbfs: [rms_dbfs(&self.front[..n]), rms_dbfs(&self.rear[..n])],
+                    rms_dbfs: [rms_dbfs(front), rms_dbfs(rear)],
                     clipped: core::mem::take(&mut self.clipped),
                 };
-                on_frame(&self.front[..n], &self.rear[..n], levels);
-                self.advance();
+                on_frame(front, rear, levels);
             }
-        }
-    }
-
-    fn advance(&mut self) {
-        if self.hop >= self.frame_len {
-            self.filled = 0;
-            self.skip = self.hop - self.frame_len;
-        } else {
-            let keep = self.frame_len - self.hop;
-            self.front.copy_within(self.hop..self.frame_len, 0);
-            self.rear.copy_within(self.hop..self.frame_len, 0);
-            self.filled = keep;
         }
     }
 }

@@ -1,7 +1,7 @@
 //! Runs the estimator over a recording frame by frame: the timed estimates, and optionally the
 //! delay series of every frame for the heatmap. Shared by `propsonar estimate` and the evaluation.
 
-use propsonar_dsp::{ConfigError, Estimate, Estimator, EstimatorConfig, Geometry, RustFft};
+use propsonar_dsp::{ConfigError, Estimate, Estimator, EstimatorConfig, Framer, Geometry, RustFft};
 
 use crate::plot::heatmap::DelayHeatmap;
 
@@ -48,37 +48,34 @@ pub fn run_estimator(
     heatmap_bins: Option<usize>,
     mut progress: impl FnMut(usize),
 ) -> Result<EstimateRun, ConfigError> {
-    let mut sink = FrameSink::new(config, geometry, heatmap_bins)?;
-    let n = config.frame_len;
-    let hop = config.hop_len.max(1);
+    let mut stream = StreamingRun::new(config, geometry, heatmap_bins)?;
+    let (n, hop) = (config.frame_len, config.hop_len.max(1));
     let len = front.len().min(rear.len());
     let frames = if len >= n { (len - n) / hop + 1 } else { 0 };
-    sink.run.estimates.reserve(frames);
-    for i in 0..frames {
-        let start = i * hop;
-        sink.process(&front[start..start + n], &rear[start..start + n], start);
-        if i % 64 == 0 {
-            progress(i);
-        }
+    stream.sink.run.estimates.reserve(frames);
+    // Blocks of PROGRESS_FRAMES hops: progress is reported about every that many frames.
+    for (f, r) in
+        front[..len].chunks(PROGRESS_FRAMES * hop).zip(rear[..len].chunks(PROGRESS_FRAMES * hop))
+    {
+        progress(stream.frames_done());
+        stream.push(f, r);
     }
-    progress(frames);
-    Ok(sink.finish())
+    progress(stream.frames_done());
+    Ok(stream.finish())
 }
 
-/// The same run fed block by block (any block sizes, e.g. straight from a [`WavStream`]): keeps
-/// only the samples the next frame needs, so memory stays constant over any file length.
-///
-/// [`WavStream`]: propsonar_sim::wav::WavStream
+/// Frames between two `progress` calls of [`run_estimator`].
+const PROGRESS_FRAMES: usize = 64;
+
+/// Frames of at most this many samples (the estimator's largest) are assembled by the runs.
+const MAX_FRAME: usize = propsonar_dsp::config::MAX_FRAME_LEN;
+
+/// The run fed block by block (any block sizes, e.g. straight from a WAV stream): the dsp
+/// [`Framer`] keeps only the samples the next frame needs, so memory stays constant over any file.
 #[derive(Debug)]
 pub struct StreamingRun {
     sink: FrameSink,
-    hop: usize,
-    /// Unconsumed samples; `front[0]` and `rear[0]` are absolute sample `buffer_start`.
-    front: Vec<f32>,
-    rear: Vec<f32>,
-    buffer_start: usize,
-    /// Absolute sample index where the next frame starts.
-    next_start: usize,
+    framer: Box<Framer<2, MAX_FRAME>>,
 }
 
 impl StreamingRun {
@@ -88,37 +85,22 @@ impl StreamingRun {
         geometry: &Geometry,
         heatmap_bins: Option<usize>,
     ) -> Result<Self, ConfigError> {
-        Ok(Self {
-            sink: FrameSink::new(config, geometry, heatmap_bins)?,
-            hop: config.hop_len.max(1),
-            front: Vec::new(),
-            rear: Vec::new(),
-            buffer_start: 0,
-            next_start: 0,
-        })
+        let sink = FrameSink::new(config, geometry, heatmap_bins)?;
+        // The estimator accepted frame_len (<= MAX_FRAME) and hop_len (>= 1): the framer holds them.
+        let framer = Box::new(Framer::clamped(config.frame_len, config.hop_len));
+        Ok(Self { sink, framer })
     }
 
-    /// Appends the next samples of both mics (a longer channel's extra samples wait for the
-    /// other's) and runs every frame they complete.
+    /// Appends the next samples of both mics (equal lengths; a longer channel's extra samples
+    /// are dropped) and runs every frame they complete.
     pub fn push(&mut self, front: &[f32], rear: &[f32]) {
-        self.front.extend_from_slice(front);
-        self.rear.extend_from_slice(rear);
-        let available = self.front.len().min(self.rear.len());
-        let n = self.sink.frame_len;
-        while self.next_start + n <= self.buffer_start + available {
-            let at = self.next_start - self.buffer_start;
-            self.sink.process(&self.front[at..at + n], &self.rear[at..at + n], self.next_start);
-            self.next_start += self.hop;
-        }
-        let consumed = (self.next_start - self.buffer_start).min(available);
-        self.front.drain(..consumed);
-        self.rear.drain(..consumed);
-        self.buffer_start += consumed;
+        let sink = &mut self.sink;
+        self.framer.push_channels([front, rear], |[f, r]| sink.process(f, r));
     }
 
     /// Frames run so far (including any refused for a non-finite sample).
     pub fn frames_done(&self) -> usize {
-        self.next_start / self.hop
+        self.framer.frames()
     }
 
     /// Everything the run gave (samples after the last whole frame are dropped).
@@ -133,6 +115,9 @@ struct FrameSink {
     estimator: Box<Estimator<RustFft>>,
     fs: f64,
     frame_len: usize,
+    hop: usize,
+    /// Frames given to `process` so far; frame k starts at sample k * hop.
+    frames_seen: usize,
     bins: Option<usize>,
     rows: Vec<Vec<f32>>,
     run: EstimateRun,
@@ -148,14 +133,18 @@ impl FrameSink {
             estimator: new_estimator(config, geometry)?,
             fs: f64::from(config.sample_rate_hz),
             frame_len: config.frame_len,
+            hop: config.hop_len.max(1),
+            frames_seen: 0,
             bins: heatmap_bins.map(|b| b.min(config.frame_len / 2)),
             rows: Vec::new(),
             run: EstimateRun::default(),
         })
     }
 
-    /// One frame starting at absolute sample `start`.
-    fn process(&mut self, front: &[f32], rear: &[f32], start: usize) {
+    /// The next frame (it starts at absolute sample `frames_seen * hop`).
+    fn process(&mut self, front: &[f32], rear: &[f32]) {
+        let start = self.frames_seen * self.hop;
+        self.frames_seen += 1;
         // Frames are exactly frame_len long and finite samples come from a decoder; a non-finite
         // sample (a corrupt float WAV) is skipped rather than poisoning the average.
         let Ok(estimate) = self.estimator.process_frame(front, rear) else {
