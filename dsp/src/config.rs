@@ -205,7 +205,7 @@ text_enum!(DirectPath { "exclude" => Exclude, "remove-even" => RemoveEven });
 /// Everything the estimator needs besides the geometry. `Default` is the recommended setup.
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(default))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct EstimatorConfig {
     /// Audio sample rate (8-96 kHz, any value: the Teensy's is 44117.647 Hz).
     pub sample_rate_hz: f32,

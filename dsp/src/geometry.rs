@@ -27,8 +27,11 @@ const INVERSE_BISECTION_STEPS: usize = 40;
 /// `mics[0]` is the front (wall side) mic, `mics[1]` the rear one.
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct Geometry {
     pub sound_speed_m_s: f32,
+    /// Exactly two `[x, y, z]`; a file with another count is refused, not truncated.
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "exact::pair"))]
     pub mics: [[f32; 3]; 2],
     /// Propeller hub positions. In the TOML file these are `[[propeller]]` tables with a `position`.
     #[cfg_attr(feature = "serde", serde(rename = "propeller", with = "propeller_tables"))]
@@ -214,7 +217,9 @@ mod propeller_tables {
     use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
     #[derive(Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
     struct Propeller {
+        #[serde(deserialize_with = "super::exact::point")]
         position: [f32; 3],
     }
 
@@ -232,5 +237,33 @@ mod propeller_tables {
     ) -> Result<Vec<[f32; 3], MAX_PROPELLERS>, D::Error> {
         let tables = Vec::<Propeller, MAX_PROPELLERS>::deserialize(deserializer)?;
         Ok(tables.iter().map(|p| p.position).collect())
+    }
+}
+
+/// Fixed-length arrays that refuse sequences of another length: serde's `[T; N]` reads the first
+/// N elements and, with the toml decoder, silently drops any extra ones (a third mic, a 4th coordinate).
+#[cfg(feature = "serde")]
+mod exact {
+    use heapless::Vec;
+    use serde::de::Error;
+    use serde::{Deserialize, Deserializer};
+
+    /// One `[x, y, z]`.
+    pub fn point<'de, D: Deserializer<'de>>(deserializer: D) -> Result<[f32; 3], D::Error> {
+        let v = Vec::<f32, 3>::deserialize(deserializer)?;
+        v.into_array().map_err(|v| D::Error::invalid_length(v.len(), &"3 coordinates [x, y, z]"))
+    }
+
+    #[derive(Deserialize)]
+    #[serde(transparent)]
+    struct Point(#[serde(deserialize_with = "point")] [f32; 3]);
+
+    /// Exactly two points.
+    pub fn pair<'de, D: Deserializer<'de>>(deserializer: D) -> Result<[[f32; 3]; 2], D::Error> {
+        let v = Vec::<Point, 2>::deserialize(deserializer)?;
+        match v.as_slice() {
+            [a, b] => Ok([a.0, b.0]),
+            other => Err(D::Error::invalid_length(other.len(), &"exactly 2 microphones")),
+        }
     }
 }

@@ -8,6 +8,8 @@ mod config_errors;
 mod echo_analytic;
 mod fft_backends;
 mod geometry;
+#[cfg(feature = "toml")]
+mod geometry_file;
 mod paper_rule;
 mod pipeline_reference;
 mod robustness;
