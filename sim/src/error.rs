@@ -14,7 +14,7 @@ pub enum SimError {
         /// The file that was asked for.
         path: PathBuf,
         /// Why it failed.
-        source: crate::wav::WavError,
+        source: propsonar_audio::WavError,
     },
     /// `render_block` was given the wrong number of channels or channels of different lengths.
     #[error("output buffers: expected {expected} channels of equal length, got {got}")]

@@ -4,14 +4,13 @@
 //! by a [`Simulator`] block by block at any block size, with the wall distance given as a function of
 //! time; results do not depend on the block size. Reflections use the image-source method in 3-D with
 //! exact (windowed-sinc) fractional delays, 1/r spreading and retarded-time geometry, so motion gives
-//! correct delays and Doppler. Everything is seeded and deterministic. [`wav`] reads and writes WAV.
+//! correct delays and Doppler. Everything is seeded and deterministic. WAV I/O is propsonar-audio.
 
 pub mod data;
 pub mod dsp_geometry;
 pub mod error;
 pub mod fractional_delay;
 pub mod geometry;
-pub mod geometry_file;
 pub mod motion;
 pub mod noise;
 pub mod paths;
@@ -22,7 +21,6 @@ pub mod resample;
 pub mod scene;
 pub mod signal;
 pub mod simulator;
-pub mod wav;
 
 pub use error::SimError;
 pub use geometry::VehicleGeometry;

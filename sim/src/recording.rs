@@ -4,9 +4,9 @@
 use std::path::Path;
 use std::sync::Arc;
 
+use crate::data::load_recording;
 use crate::error::SimError;
 use crate::resample::resample;
-use crate::wav::read_wav;
 
 /// Length of the cross-fade that joins the end of a recording to its start (20 ms).
 pub const LOOP_CROSSFADE_S: f64 = 0.020;
@@ -18,9 +18,9 @@ pub struct LoopBuffer {
 }
 
 impl LoopBuffer {
-    /// Loads `channel` of `path`, resampled to `sample_rate_hz`.
+    /// Loads `channel` of `path` (see [`load_recording`]: embedded or on disk), resampled to `sample_rate_hz`.
     pub fn load(path: &Path, channel: usize, sample_rate_hz: f64) -> Result<Self, SimError> {
-        let wav = read_wav(path)
+        let wav = load_recording(path)
             .map_err(|source| SimError::Recording { path: path.to_path_buf(), source })?;
         let ch = wav.channels.get(channel).ok_or_else(|| {
             SimError::InvalidScene(format!(

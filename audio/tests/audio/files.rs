@@ -1,9 +1,6 @@
-//! WAV round trips (16/24-bit PCM, f32, several channels), block-by-block reading, WAV errors, and
-//! the geometry file.
+//! WAV round trips (16/24-bit PCM, f32, several channels), block-by-block reading, WAV errors.
 
-use propsonar_sim::geometry::VehicleGeometry;
-use propsonar_sim::geometry_file::{parse_geometry, to_toml, GeometryFileError};
-use propsonar_sim::wav::{read_wav, write_wav, SampleFormat, WavError, WavStream};
+use propsonar_audio::{read_wav, write_wav, SampleFormat, WavError, WavStream};
 
 #[test]
 fn wav_round_trip_every_format_and_channel_count() {
@@ -78,14 +75,22 @@ fn wav_stream_blocks_of_any_size_give_the_whole_file() {
 fn wav_stream_reports_a_truncated_data_chunk() {
     let dir = tempfile::tempdir().expect("tempdir");
     let data = vec![vec![0.25f32; 4000]; 2];
-    // 16-bit (raw decoder) and 24-bit (hound's sample iterator) are read by different paths.
+    // 16-bit (fast path) and 24-bit (general integer path) are decoded by different code.
     for format in [SampleFormat::Pcm16, SampleFormat::Pcm24] {
         let path = dir.path().join(format!("cut-{format:?}.wav"));
         write_wav(&path, 48_000, &data, format).expect("write");
         let bytes = std::fs::read(&path).expect("read bytes");
         std::fs::write(&path, &bytes[..bytes.len() - 3000]).expect("truncate");
         assert!(matches!(read_wav(&path), Err(WavError::Format { .. })), "{format:?}");
-        let mut stream = WavStream::open(&path).expect("the header is intact");
+        // The data chunk's size is checked against the file's at open, before any sample.
+        let err = WavStream::open(&path).expect_err("data chunk past the end of the file");
+        let msg = err.to_string();
+        assert!(matches!(err, WavError::Format { .. }), "{format:?}: {msg}");
+        assert!(msg.contains("cut-") && msg.contains("data chunk claims"), "{msg}");
+        // Read from a pipe (length unknown), the same bytes fail where the data runs out.
+        let mut stream =
+            propsonar_audio::AudioStream::wav(&bytes[..bytes.len() - 3000], "pipe", None)
+                .expect("the header is intact");
         let mut block = Vec::new();
         let first = stream.read_block(&mut block, 1000).expect("the first block is whole");
         assert_eq!(first, 1000);
@@ -106,48 +111,4 @@ fn wav_header_claiming_more_data_than_the_file_holds_is_a_format_error() {
     bytes[40..44].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
     std::fs::write(&path, &bytes).expect("write liar");
     assert!(matches!(read_wav(&path), Err(WavError::Format { .. })));
-}
-
-const DESIGN_EXAMPLE: &str = r#"
-sound_speed_m_s = 343.0
-mics = [[0.0075, 0.0, 0.0], [-0.0075, 0.0, 0.0]]   # ch0 = front (wall side), ch1 = rear
-[[propeller]]
-position = [-0.3575, -0.16, 0.0]
-[[propeller]]
-position = [-0.3575, 0.16, 0.0]
-"#;
-
-#[test]
-fn geometry_file_parses_design_example_and_round_trips() {
-    let g = parse_geometry(DESIGN_EXAMPLE, "g.toml").expect("valid");
-    assert_eq!(g.propellers.len(), 2);
-    assert_eq!(g.mics[1], [-0.0075, 0.0, 0.0]);
-    let paper = VehicleGeometry::paper_vehicle();
-    assert_eq!(parse_geometry(&to_toml(&paper), "x").expect("round trip"), paper);
-}
-
-#[test]
-fn geometry_file_errors_name_the_field_in_one_line() {
-    let cases = [
-        (DESIGN_EXAMPLE.replace("sound_speed_m_s = 343.0", ""), "sound_speed_m_s"),
-        (DESIGN_EXAMPLE.replace("343.0", "\"fast\""), "sound_speed_m_s"),
-        (DESIGN_EXAMPLE.replace("343.0", "-1.0"), "sound_speed_m_s"),
-        (DESIGN_EXAMPLE.replace("mics = [[0.0075, 0.0, 0.0], ", "mics = ["), "mics"),
-        (
-            DESIGN_EXAMPLE.replace("position = [-0.3575, 0.16, 0.0]", "position = [-0.3575, 0.16]"),
-            "position",
-        ),
-        (
-            DESIGN_EXAMPLE
-                .replace("position = [-0.3575, 0.16, 0.0]", "positon = [-0.3575, 0.16, 0.0]"),
-            "positon",
-        ),
-        (format!("{DESIGN_EXAMPLE}\nspeed = 3\n"), "speed"),
-    ];
-    for (text, field) in cases {
-        let err = parse_geometry(&text, "g.toml").expect_err(field);
-        let msg = err.to_string();
-        assert!(msg.contains(field) && msg.contains("g.toml") && !msg.contains('\n'), "{msg}");
-        assert!(matches!(err, GeometryFileError::Parse { .. } | GeometryFileError::Field { .. }));
-    }
 }
