@@ -133,11 +133,11 @@ fn estimate_rejects_bad_input_with_exit_code_2() {
     let d = dir.path();
     // Mono WAV.
     let mono = d.join("mono.wav");
-    propsonar_sim::wav::write_wav(
+    propsonar_audio::write_wav(
         &mono,
         44_100,
         &[vec![0.0f32; 8192]],
-        propsonar_sim::wav::SampleFormat::Pcm16,
+        propsonar_audio::SampleFormat::Pcm16,
     )
     .expect("write");
     assert_input_error(&propsonar(&["estimate", &mono.display().to_string()]), "1 channel");
@@ -187,9 +187,83 @@ fn estimate_rejects_bad_input_with_exit_code_2() {
         &propsonar(&["estimate", &good, "--geometry", &d.join("none.toml").display().to_string()]),
         "none.toml",
     );
+    // A config file with a misspelt key.
+    let config = geometry("typo.toml", "csd_frame = 4\n");
+    assert_input_error(&propsonar(&["estimate", &good, "--config", &config]), "csd_frame");
     // Bad method / frame length.
     assert_eq!(propsonar(&["estimate", &good, "--method", "sonar"]).status.code(), Some(2));
     assert_input_error(&propsonar(&["estimate", &good, "--frame-len", "1000"]), "frame_len");
+}
+
+#[test]
+fn estimate_reads_stdin_and_refuses_all_nan_audio() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let wav = simulate(
+        dir.path(),
+        "pipe.wav",
+        &["--distance", "0.4", "--duration", "1", "--source", "white"],
+    );
+    let from_file = propsonar(&["estimate", &wav]);
+    assert!(from_file.status.success(), "{}", String::from_utf8_lossy(&from_file.stderr));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_propsonar"))
+        .args(["estimate", "-"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let bytes = std::fs::read(&wav).expect("read");
+    {
+        use std::io::Write;
+        let mut stdin = child.stdin.take().expect("stdin");
+        stdin.write_all(&bytes).expect("pipe the wav");
+    }
+    let from_stdin = child.wait_with_output().expect("wait");
+    assert!(from_stdin.status.success());
+    assert_eq!(from_stdin.stdout, from_file.stdout, "stdin and file give the same CSV");
+    // All-NaN float audio: exit 2 with one line, nothing on stdout.
+    let nan = dir.path().join("nan.wav");
+    propsonar_audio::write_wav(
+        &nan,
+        44_100,
+        &[vec![f32::NAN; 8192], vec![f32::NAN; 8192]],
+        propsonar_audio::SampleFormat::Float32,
+    )
+    .expect("write");
+    let out = propsonar(&["estimate", &nan.display().to_string()]);
+    assert_input_error(&out, "NaN");
+    assert!(out.stdout.is_empty(), "{}", String::from_utf8_lossy(&out.stdout));
+}
+
+#[test]
+fn estimate_decodes_padded_containers_to_the_right_distance() {
+    // The issue-15 case: 16-bit samples in 4-byte containers read as 0.04 m for a 0.30 m wall.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let wav = simulate(
+        dir.path(),
+        "w.wav",
+        &["--distance", "0.3", "--duration", "2", "--source", "white"],
+    );
+    let plain = propsonar(&["estimate", &wav]);
+    let bytes = std::fs::read(&wav).expect("read");
+    // canonical 44-byte header from hound: fmt at 12..36, data size at 40
+    assert_eq!(&bytes[36..40], b"data");
+    let samples = &bytes[44..];
+    let mut padded = bytes[..44].to_vec();
+    padded[32..34].copy_from_slice(&8u16.to_le_bytes()); // block_align 8: 4-byte containers
+    let byte_rate = 44_100u32 * 8;
+    padded[28..32].copy_from_slice(&byte_rate.to_le_bytes());
+    for s in samples.chunks_exact(2) {
+        padded.extend_from_slice(&[0, 0, s[0], s[1]]); // left-justified 16 in 32
+    }
+    let data_len = (padded.len() - 44) as u32;
+    padded[40..44].copy_from_slice(&data_len.to_le_bytes());
+    let riff_len = padded.len() as u32 - 8;
+    padded[4..8].copy_from_slice(&riff_len.to_le_bytes());
+    let path = dir.path().join("padded.wav");
+    std::fs::write(&path, &padded).expect("write");
+    let out = propsonar(&["estimate", &path.display().to_string()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(out.stdout, plain.stdout, "same samples, same estimates");
 }
 
 #[test]
@@ -209,6 +283,42 @@ fn simulate_rejects_bad_input_with_exit_code_2() {
         "--to",
     );
     assert_input_error(&propsonar(&["simulate", "--distance", "0", "--out", &out]), "--distance");
+    for (flag, value) in [
+        ("--to", "nan"),
+        ("--to", "-1"),
+        ("--to", "1e9"),
+        ("--duration", "inf"),
+        ("--period", "0"),
+        ("--at", "-2"),
+        ("--sample-rate", "5"),
+    ] {
+        let o = propsonar(&[
+            "simulate",
+            "--distance",
+            "0.5",
+            "--motion",
+            "ramp",
+            flag,
+            value,
+            "--out",
+            &out,
+        ]);
+        assert_input_error(&o, flag);
+    }
+    // An hour at 400 kHz is more than a WAV holds: refused up front, nothing written.
+    let o = propsonar(&[
+        "simulate",
+        "--distance",
+        "0.5",
+        "--duration",
+        "3600",
+        "--sample-rate",
+        "400000",
+        "--out",
+        &out,
+    ]);
+    assert_input_error(&o, "more than a WAV file holds");
+    assert!(!Path::new(&out).exists());
     assert_input_error(
         &propsonar(&["simulate", "--distance", "0.5", "--source", "jet", "--out", &out]),
         "jet",

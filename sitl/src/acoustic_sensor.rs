@@ -3,8 +3,6 @@
 //! actuator noise that grows with the vehicle's speed: the paper's "vicious cycle"), then the
 //! firmware's own propsonar-dsp estimator turns each frame into DISTANCE_SENSOR.
 
-use std::path::Path;
-
 use propsonar_dialect::propsonar::{MavMessage, MavSensorOrientation};
 use propsonar_dialect::{distance_sensor_from_estimate, DistanceSensorConfig};
 use propsonar_dsp::{Estimator, EstimatorConfig, Extraction, Geometry, Method, RustFft};
@@ -60,20 +58,11 @@ impl std::fmt::Debug for AcousticSensor {
     }
 }
 
-/// The paper's vehicle with recorded propellers when the recordings are there, synthetic ones
-/// otherwise, and `noise` added.
+/// The paper's vehicle with the recorded propellers (embedded in the binary; a recording that
+/// cannot be loaded is an error of `Simulator::new`, never a silent switch to synthetic ones), and
+/// `noise` added.
 pub fn paper_scene(noise: &AcousticNoise) -> Scene {
-    let recorded =
-        propsonar_sim::data::propeller_noise_file(propsonar_sim::data::CRAZYFLIE_MOTOR_FILES[0]);
-    let sound = if Path::new(&recorded).exists() {
-        PropellerSound::Recorded
-    } else {
-        tracing::warn!(
-            missing = %recorded.display(),
-            "propeller recordings not found (set PROPSONAR_DATA_DIR); using synthetic propellers"
-        );
-        PropellerSound::Synthetic(Default::default())
-    };
+    let sound = PropellerSound::Recorded;
     let mut scene = Scene::paper_vehicle(&sound)
         .with_self_noise(NoiseColor::Pink, noise.self_noise_snr_db)
         .with_wall_reflection(Reflection::Constant(0.9))

@@ -1,11 +1,13 @@
-//! `propsonar simulate`: renders what the two mics hear near a wall (propsonar-sim) into a WAV,
-//! with the ground truth in a `<name>.truth.csv` sidecar for `estimate --plot` and the eval.
+//! `propsonar simulate`: renders what the two mics hear near a wall (propsonar-sim) block by block
+//! straight into a WAV (any length in constant memory), with the ground truth in a
+//! `<name>.truth.csv` sidecar for `estimate --plot` and the eval.
 
 use std::path::PathBuf;
 
-use propsonar_sim::geometry_file::load_geometry;
+use propsonar_audio::write::MAX_DATA_BYTES;
+use propsonar_audio::{SampleFormat, WavWriter};
+use propsonar_dsp::geometry_file::load_geometry;
 use propsonar_sim::scene::{PropellerSound, Scene, DEFAULT_SAMPLE_RATE_HZ};
-use propsonar_sim::wav::{write_wav, SampleFormat};
 use propsonar_sim::{Motion, Simulator, VehicleGeometry};
 
 use crate::cli::CliError;
@@ -14,8 +16,12 @@ use propsonar_eval::accuracy::truth::{truth_path_for, Truth};
 
 /// Samples rendered per block.
 const BLOCK: usize = 4096;
-/// Longest file `simulate` writes (s): an hour of stereo f32 is 1.3 GB.
+/// Longest file `simulate` writes (s): an hour of stereo f32 at 44.1 kHz is 1.3 GB.
 const MAX_DURATION_S: f64 = 3600.0;
+/// Farthest wall (m) `--distance` and `--to` accept: beyond is a typo.
+const MAX_DISTANCE_M: f64 = 100.0;
+/// Sample rates accepted (Hz): from telephone-grade to well past any sound card.
+const SAMPLE_RATE_RANGE_HZ: std::ops::RangeInclusive<u32> = 1_000..=1_000_000;
 
 /// How the wall distance changes over the file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -47,7 +53,8 @@ pub struct Args {
     /// mismatch, timing, actuator, order), comma-separated.
     #[arg(long, default_value = "snr20")]
     pub noise: String,
-    /// Propeller sound: white, pink, propeller (synthetic) or recorded (shared/data/propeller-noise).
+    /// Propeller sound: white, pink, propeller (synthetic) or recorded (the crazyflie recordings
+    /// built into the binary; see sim/data/propeller-noise).
     #[arg(long, default_value = "recorded")]
     pub source: String,
     /// Motion of the wall distance.
@@ -99,19 +106,53 @@ pub fn motion_from(args: &Args) -> Result<Motion, CliError> {
     })
 }
 
-/// Runs `propsonar simulate`.
-pub fn run(args: Args) -> Result<(), CliError> {
-    if !(args.distance.is_finite() && args.distance > 0.0) {
-        return Err(CliError::input(format!("--distance must be > 0 m, got {}", args.distance)));
+/// One-line range errors for every number the arguments hold (exit 2).
+fn check_ranges(args: &Args) -> Result<(), CliError> {
+    let distance = |flag: &str, v: f64| {
+        if v.is_finite() && v > 0.0 && v <= MAX_DISTANCE_M {
+            Ok(())
+        } else {
+            Err(CliError::input(format!("{flag} must be in (0, {MAX_DISTANCE_M}] m, got {v}")))
+        }
+    };
+    distance("--distance", args.distance)?;
+    if let Some(to) = args.to {
+        distance("--to", to)?;
     }
-    if !(args.duration > 0.0 && args.duration <= MAX_DURATION_S) {
+    if !(args.duration.is_finite() && args.duration > 0.0 && args.duration <= MAX_DURATION_S) {
         return Err(CliError::input(format!(
             "--duration must be in (0, {MAX_DURATION_S}] s, got {}",
             args.duration
         )));
     }
+    if !(args.at.is_finite() && (0.0..=MAX_DURATION_S).contains(&args.at)) {
+        return Err(CliError::input(format!(
+            "--at must be in [0, {MAX_DURATION_S}] s, got {}",
+            args.at
+        )));
+    }
+    if !(args.period.is_finite() && args.period > 0.0 && args.period <= MAX_DURATION_S) {
+        return Err(CliError::input(format!(
+            "--period must be in (0, {MAX_DURATION_S}] s, got {}",
+            args.period
+        )));
+    }
+    if !SAMPLE_RATE_RANGE_HZ.contains(&args.sample_rate) {
+        return Err(CliError::input(format!(
+            "--sample-rate must be in {}..={} Hz, got {}",
+            SAMPLE_RATE_RANGE_HZ.start(),
+            SAMPLE_RATE_RANGE_HZ.end(),
+            args.sample_rate
+        )));
+    }
+    Ok(())
+}
+
+/// Runs `propsonar simulate`.
+pub fn run(args: Args) -> Result<(), CliError> {
+    check_ranges(&args)?;
     let geometry = match &args.geometry {
-        Some(p) => load_geometry(p).map_err(CliError::input)?,
+        Some(p) => VehicleGeometry::from(&load_geometry(p).map_err(CliError::input)?),
         None => VehicleGeometry::paper_vehicle(),
     };
     let sound: PropellerSound =
@@ -123,8 +164,21 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let mut sim = Simulator::new(scene, args.seed).map_err(CliError::input)?;
 
     let total = (args.duration * f64::from(args.sample_rate)).round() as usize;
-    let mut channels = vec![Vec::with_capacity(total); sim.channels()];
+    let bytes = total as u64 * sim.channels() as u64 * args.format.bytes_per_sample();
+    if bytes > MAX_DATA_BYTES {
+        return Err(CliError::input(format!(
+            "{:.1} s of {} channels at {} Hz in {:?} is {bytes} bytes, more than a WAV file holds \
+             ({MAX_DATA_BYTES}); shorten --duration or lower --sample-rate",
+            args.duration,
+            sim.channels(),
+            args.sample_rate,
+            args.format
+        )));
+    }
+    let mut wav = WavWriter::create(&args.out, args.sample_rate, sim.channels(), args.format)
+        .map_err(CliError::input)?;
     let mut block = vec![vec![0f32; BLOCK]; sim.channels()];
+    let mut peak = 0f32;
     let mut done = 0;
     while done < total {
         let n = BLOCK.min(total - done);
@@ -133,16 +187,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
         }
         sim.render_block(&mut block, |t| motion.distance_m(t))
             .map_err(|e| CliError::Runtime(e.into()))?;
-        for (c, b) in channels.iter_mut().zip(&block) {
-            c.extend_from_slice(b);
-        }
+        peak = block.iter().flatten().fold(peak, |m, &v| m.max(v.abs()));
+        wav.write_block(&block).map_err(|e| CliError::Runtime(e.into()))?;
         done += n;
     }
-    let peak = channels.iter().flatten().fold(0f32, |m, &v| m.max(v.abs()));
+    wav.finalize().map_err(|e| CliError::Runtime(e.into()))?;
     if peak > 1.0 && args.format != SampleFormat::Float32 {
         tracing::warn!("peak {peak:.2} > full scale: integer samples are clipped");
     }
-    write_wav(&args.out, args.sample_rate, &channels, args.format).map_err(CliError::input)?;
     let truth = Truth::sample(args.duration, |t| motion.distance_m(t).max(front));
     let truth_path = truth_path_for(&args.out);
     std::fs::write(&truth_path, truth.to_csv())
@@ -150,7 +202,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     tracing::info!(
         "wrote {} ({} ch, {:.1} s at {} Hz, {} paths) and {}",
         args.out.display(),
-        channels.len(),
+        sim.channels(),
         args.duration,
         args.sample_rate,
         sim.path_count(),
