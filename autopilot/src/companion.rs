@@ -4,7 +4,11 @@
 use propsonar_dialect::propsonar::MavMessage;
 use propsonar_dialect::MavHeader;
 
-use crate::session::{AutopilotSession, Handshake, Observation, SessionConfig};
+use propsonar_dialect::propsonar::MavSeverity;
+
+use crate::session::{
+    AutopilotSession, Handshake, Observation, RangeSource, ReleaseStatus, SessionConfig,
+};
 use propsonar_control::{ConfigError, ControllerConfig};
 
 use propsonar_control::mission::runner::{MissionRunner, RunnerState};
@@ -40,6 +44,7 @@ pub struct CompanionCore {
     have_yaw: bool,
     started: bool,
     released: bool,
+    implausible_reported: bool,
 }
 
 impl CompanionCore {
@@ -57,6 +62,7 @@ impl CompanionCore {
             have_yaw: false,
             started: false,
             released: false,
+            implausible_reported: false,
         })
     }
 
@@ -72,9 +78,27 @@ impl CompanionCore {
         &self.session
     }
 
-    /// True once the mission finished or aborted and the hand-back was sent.
+    /// True once the mission finished or aborted and the hand-back was sent (or not needed: the
+    /// pilot took over or the vehicle disarmed).
     pub fn done(&self) -> bool {
         self.released
+    }
+
+    /// True once [`Self::done`] and the hand-back is no longer pending (confirmed or failed).
+    pub fn release_settled(&self) -> bool {
+        self.released && !matches!(self.session.release_status(), ReleaseStatus::Pending { .. })
+    }
+
+    /// Ends the mission now (a signal, a fatal error): stops the controller and streaming and
+    /// hands the vehicle back to a hold mode. [`Self::tick`] must keep being called until
+    /// [`Self::release_settled`] so the mode command is resent and confirmed.
+    pub fn release(&mut self, now_s: f64) {
+        if self.released {
+            return;
+        }
+        self.released = true;
+        self.runner.controller_mut().stop(now_s);
+        self.session.release(now_s);
     }
 
     /// A frame from the link.
@@ -90,13 +114,13 @@ impl CompanionCore {
                 self.have_yaw = true;
                 self.runner.handle_attitude(now_s, y);
             }
-            Observation::Range { sample, optical } => {
-                if optical && sample.quality > 1 {
+            Observation::Range { sample, source } => {
+                if source == RangeSource::Rangefinder && sample.quality > 1 {
                     self.runner.handle_rangefinder(now_s, sample.distance_m);
                 }
                 let wanted = match self.feedback {
-                    Feedback::Rangefinder => optical,
-                    Feedback::Acoustic => !optical,
+                    Feedback::Rangefinder => source == RangeSource::Rangefinder,
+                    Feedback::Acoustic => source == RangeSource::Acoustic,
                 };
                 if wanted {
                     self.runner.handle_range(now_s, sample);
@@ -127,12 +151,21 @@ impl CompanionCore {
                 }
             }
         }
+        self.report_implausible(now_s);
         let over = matches!(self.runner.state(), RunnerState::Finished | RunnerState::Aborted(_))
             || matches!(self.session.handshake(), Handshake::Failed(_));
         if over && !self.released {
             self.released = true;
             self.session.stop_streaming();
-            if self.runner.state() == RunnerState::Finished {
+            // a pilot's mode change or a disarm is the pilot's decision: no mode command then
+            let pilot = matches!(
+                self.runner.state(),
+                RunnerState::Aborted(
+                    propsonar_control::DisengageReason::ModeChanged
+                        | propsonar_control::DisengageReason::Disarmed
+                )
+            );
+            if !pilot {
                 self.session.release(now_s);
             }
         }
@@ -141,6 +174,22 @@ impl CompanionCore {
 
     pub fn poll_transmit(&mut self) -> Option<MavMessage> {
         self.session.poll_transmit()
+    }
+
+    /// Tells the ground station once when the controller declares its sensor implausible.
+    fn report_implausible(&mut self, _now_s: f64) {
+        if self.implausible_reported {
+            return;
+        }
+        if let Some(why) = self.runner.controller().implausible() {
+            self.implausible_reported = true;
+            let text = format!(
+                "wall sensor implausible: drift {:.0} mm > {:.0} mm, holding",
+                why.drift_m * 1000.0,
+                why.bound_m * 1000.0
+            );
+            self.session.send_statustext(MavSeverity::MAV_SEVERITY_CRITICAL, &text);
+        }
     }
 }
 

@@ -5,7 +5,11 @@
 pub mod companion;
 pub mod modes;
 pub mod session;
+pub mod streams;
 
 pub use companion::{CompanionCore, Feedback};
 pub use modes::Flavour;
-pub use session::{AutopilotSession, Handshake, Observation, SessionConfig};
+pub use session::{
+    AutopilotSession, ForeignCounters, Handshake, Observation, RangeSource, ReleaseStatus,
+    SessionConfig,
+};

@@ -96,6 +96,15 @@ pub fn hold_custom_mode(flavour: Flavour) -> u32 {
     }
 }
 
+/// The hold mode to ask for when [`hold_custom_mode`] is refused: ArduCopter BRAKE (needs no
+/// position estimate quality check like LOITER's), PX4 POSCTL.
+pub fn fallback_hold_custom_mode(flavour: Flavour) -> u32 {
+    match flavour {
+        Flavour::ArduPilot => ARDUCOPTER_BRAKE,
+        Flavour::Px4 => px4_custom_mode(PX4_MAIN_POSCTL, 0),
+    }
+}
+
 /// Whether a HEARTBEAT custom_mode is the companion mode (GUIDED / OFFBOARD).
 pub fn is_companion_mode(flavour: Flavour, custom_mode: u32) -> bool {
     match flavour {

@@ -7,19 +7,25 @@
 //! when the controller has one (a repeated body offset would move the vehicle again). PX4
 //! OFFBOARD: LOCAL_NED position targets streamed at `px4_stream_rate_hz` (>= 10 Hz), for at least
 //! `px4_prestream_s` (>= 1 s) before DO_SET_MODE OFFBOARD is sent.
+//!
+//! Trust: the autopilot is the configured (sysid, compid), not whoever heartbeats first; ranges
+//! come only from the configured sensors (and only signed frames when `require_signed_sensors`);
+//! everything else is counted and logged (rate-limited), never used.
 
 use std::collections::VecDeque;
 
 use propsonar_dialect::propsonar::{
-    MavAutopilot, MavCmd, MavDistanceSensor, MavFrame, MavMessage, MavModeFlag, MavResult,
-    MavSensorOrientation, MavState, MavType, PositionTargetTypemask as Mask, COMMAND_LONG_DATA,
-    DISTANCE_SENSOR_DATA, HEARTBEAT_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA,
+    MavAutopilot, MavCmd, MavFrame, MavMessage, MavModeFlag, MavResult, MavSensorOrientation,
+    MavSeverity, MavState, MavType, PositionTargetTypemask as Mask, COMMAND_LONG_DATA,
+    DISTANCE_SENSOR_DATA, HEARTBEAT_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA, STATUSTEXT_DATA,
 };
 use propsonar_dialect::MavHeader;
 
 use crate::modes::{
-    companion_custom_mode, hold_custom_mode, is_companion_mode, set_mode_params, Flavour,
+    companion_custom_mode, fallback_hold_custom_mode, hold_custom_mode, is_companion_mode,
+    set_mode_params, Flavour,
 };
+use crate::streams::{StreamRequester, ATTITUDE_ID, LOCAL_POSITION_NED_ID};
 use propsonar_control::inputs::{LocalPosition, RangeSample, VehicleStatus};
 use propsonar_control::setpoint::{Setpoint, SetpointKind};
 
@@ -29,6 +35,22 @@ pub const COMPANION_COMPONENT_ID: u8 = 191;
 const UNKNOWN_SIGNAL_QUALITY: u8 = 50;
 /// cm^2 -> m^2.
 const M2_PER_CM2: f64 = 1e-4;
+/// MAV_COMP_ID_AUTOPILOT1.
+pub const AUTOPILOT_COMPONENT_ID: u8 = 1;
+/// Component ids of the simulated acoustic sensor and rangefinder (`propsonar sitl`; the firmware's
+/// default compid is MAV_COMP_ID_PERIPHERAL = 158 too).
+pub const ACOUSTIC_SENSOR_COMPONENT_ID: u8 = 158;
+pub const RANGEFINDER_COMPONENT_ID: u8 = 159;
+/// Log foreign frames (unknown range senders, other autopilots) at most this often (s).
+const FOREIGN_LOG_INTERVAL_S: f64 = 5.0;
+/// Resend the hand-back mode command this often until it is acknowledged (s).
+const RELEASE_RETRY_S: f64 = 0.25;
+/// The hand-back counts as late after this long without ACK and HEARTBEAT confirmation (s).
+pub const RELEASE_DEADLINE_S: f64 = 1.0;
+/// Send attempts for the hand-back mode command (each flavour's hold mode, then its fallback).
+const RELEASE_ATTEMPTS: u32 = 8;
+/// Rate asked for LOCAL_POSITION_NED and ATTITUDE (Hz): the controller ticks at 20 Hz.
+pub const STREAM_RATE_HZ: f64 = 20.0;
 
 /// Session settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -46,6 +68,31 @@ pub struct SessionConfig {
     pub command_timeout_s: f64,
     /// Give up on a command after this many sends.
     pub command_attempts: u32,
+    /// The autopilot: (system id, component id). Only its HEARTBEAT, position, attitude and ACKs
+    /// are used; other autopilots are counted and ignored.
+    pub autopilot_id: (u8, u8),
+    /// The acoustic sensor's (system id, component id).
+    pub acoustic_sensor_id: (u8, u8),
+    /// The optical rangefinder's (system id, component id).
+    pub rangefinder_id: (u8, u8),
+    /// Take DISTANCE_SENSOR only from signed frames (the link layer says which were signed).
+    pub require_signed_sensors: bool,
+    /// LOCAL_POSITION_NED / ATTITUDE rate asked from the autopilot (Hz).
+    pub stream_rate_hz: f64,
+}
+
+impl SessionConfig {
+    /// Defaults for a vehicle with system id `system_id`: autopilot (sysid, 1), sensors
+    /// (sysid, 158) and (sysid, 159), as `propsonar sitl` sends them.
+    pub fn for_vehicle(system_id: u8) -> Self {
+        SessionConfig {
+            system_id,
+            autopilot_id: (system_id, AUTOPILOT_COMPONENT_ID),
+            acoustic_sensor_id: (system_id, ACOUSTIC_SENSOR_COMPONENT_ID),
+            rangefinder_id: (system_id, RANGEFINDER_COMPONENT_ID),
+            ..SessionConfig::default()
+        }
+    }
 }
 
 impl Default for SessionConfig {
@@ -59,8 +106,42 @@ impl Default for SessionConfig {
             px4_prestream_s: 1.3,
             command_timeout_s: 0.5,
             command_attempts: 6,
+            autopilot_id: (1, AUTOPILOT_COMPONENT_ID),
+            acoustic_sensor_id: (1, ACOUSTIC_SENSOR_COMPONENT_ID),
+            rangefinder_id: (1, RANGEFINDER_COMPONENT_ID),
+            require_signed_sensors: false,
+            stream_rate_hz: STREAM_RATE_HZ,
         }
     }
+}
+
+/// Which configured sensor a range came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RangeSource {
+    Acoustic,
+    Rangefinder,
+}
+
+/// Frames the session refused to use, by kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ForeignCounters {
+    /// DISTANCE_SENSOR from a sender that is not a configured sensor (or unsigned when required).
+    pub ranges: u64,
+    /// HEARTBEAT of an autopilot that is not the configured one.
+    pub autopilots: u64,
+}
+
+/// Where the hand-back is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ReleaseStatus {
+    /// Not asked for.
+    NotRequested,
+    /// Mode command sent at `since_s`; waiting for COMMAND_ACK and a HEARTBEAT in the hold mode.
+    Pending { since_s: f64, acked: bool },
+    /// ACK and HEARTBEAT both confirm the hold mode (`after_s` after the request).
+    Confirmed { after_s: f64 },
+    /// The autopilot refused every hold mode or never answered.
+    Failed,
 }
 
 /// What a frame told us, for the controller / runner.
@@ -69,10 +150,10 @@ pub enum Observation {
     Status(VehicleStatus),
     Position(LocalPosition),
     Yaw(f64),
-    /// A forward DISTANCE_SENSOR: `optical` for laser (rangefinder), else acoustic/other.
+    /// A forward DISTANCE_SENSOR from a configured sensor.
     Range {
         sample: RangeSample,
-        optical: bool,
+        source: RangeSource,
     },
     CommandResult {
         command: MavCmd,
@@ -93,7 +174,7 @@ pub enum Handshake {
     /// The autopilot is in its companion mode (and armed if asked).
     Done,
     Failed(String),
-    /// Handed back to a hold mode.
+    /// Handed back (or handing back) to a hold mode: see [`ReleaseStatus`].
     Released,
 }
 
@@ -103,6 +184,27 @@ struct Pending {
     params: [f32; 7],
     sent_at_s: f64,
     attempts: u32,
+    timeout_s: f64,
+    max_attempts: u32,
+}
+
+/// Rate-limited warning about frames we do not use.
+#[derive(Debug, Clone, Copy, Default)]
+struct ForeignLog {
+    next_log_s: f64,
+    unlogged: u64,
+}
+
+impl ForeignLog {
+    /// Counts one; true when it is time to log (first one, then every FOREIGN_LOG_INTERVAL_S).
+    fn due(&mut self, now_s: f64) -> Option<u64> {
+        self.unlogged += 1;
+        if now_s < self.next_log_s {
+            return None;
+        }
+        self.next_log_s = now_s + FOREIGN_LOG_INTERVAL_S;
+        Some(std::mem::take(&mut self.unlogged))
+    }
 }
 
 /// The companion's side of the autopilot link.
@@ -119,10 +221,18 @@ pub struct AutopilotSession {
     next_heartbeat_s: f64,
     outbox: VecDeque<MavMessage>,
     sent_setpoints: u64,
+    custom_mode: Option<u32>,
+    release: ReleaseStatus,
+    release_modes: Vec<u32>,
+    streams: StreamRequester,
+    foreign: ForeignCounters,
+    foreign_range_log: ForeignLog,
+    foreign_autopilot_log: ForeignLog,
 }
 
 impl AutopilotSession {
     pub fn new(config: SessionConfig) -> Self {
+        let streams = StreamRequester::position_and_attitude(config.stream_rate_hz, "mission");
         AutopilotSession {
             config,
             autopilot: None,
@@ -135,7 +245,29 @@ impl AutopilotSession {
             next_heartbeat_s: 0.0,
             outbox: VecDeque::new(),
             sent_setpoints: 0,
+            custom_mode: None,
+            release: ReleaseStatus::NotRequested,
+            release_modes: Vec::new(),
+            streams,
+            foreign: ForeignCounters::default(),
+            foreign_range_log: ForeignLog::default(),
+            foreign_autopilot_log: ForeignLog::default(),
         }
+    }
+
+    /// Frames refused so far.
+    pub fn foreign(&self) -> ForeignCounters {
+        self.foreign
+    }
+
+    /// The hand-back's progress.
+    pub fn release_status(&self) -> ReleaseStatus {
+        self.release
+    }
+
+    /// The stream requests towards the autopilot.
+    pub fn streams(&self) -> &StreamRequester {
+        &self.streams
     }
 
     pub fn config(&self) -> &SessionConfig {
@@ -173,35 +305,47 @@ impl AutopilotSession {
         self.outbox.pop_front()
     }
 
-    /// A frame from the link.
+    /// A frame from the link (not signed, or the link does not say).
     pub fn handle_message(
         &mut self,
         now_s: f64,
         header: &MavHeader,
         message: &MavMessage,
     ) -> Option<Observation> {
+        self.handle_frame(now_s, header, message, false)
+    }
+
+    /// A frame from the link; `signed`: the link layer checked its MAVLink 2 signature.
+    pub fn handle_frame(
+        &mut self,
+        now_s: f64,
+        header: &MavHeader,
+        message: &MavMessage,
+        signed: bool,
+    ) -> Option<Observation> {
         let sender = (u8::try_from(header.system_id).ok()?, header.component_id);
         if let MavMessage::HEARTBEAT(hb) = message {
-            return self.handle_heartbeat(sender, hb);
+            return self.handle_heartbeat(now_s, sender, hb);
         }
         if let MavMessage::DISTANCE_SENSOR(ds) = message {
-            // The autopilot re-publishes rangefinders it knows (ArduPilot's own DISTANCE_SENSOR
-            // stream): listen to the sensors themselves only.
-            if self.autopilot_id() == Some(sender) {
-                return None;
-            }
-            return range_observation(ds);
+            return self.handle_range(now_s, sender, signed, ds);
         }
         let (sys, comp, _) = self.autopilot?;
         if sender != (sys, comp) {
             return None;
         }
         match message {
-            MavMessage::LOCAL_POSITION_NED(p) => Some(Observation::Position(LocalPosition {
-                position_ned_m: [f64::from(p.x), f64::from(p.y), f64::from(p.z)],
-                velocity_ned_m_s: [f64::from(p.vx), f64::from(p.vy), f64::from(p.vz)],
-            })),
-            MavMessage::ATTITUDE(a) => Some(Observation::Yaw(f64::from(a.yaw))),
+            MavMessage::LOCAL_POSITION_NED(p) => {
+                self.streams.saw(now_s, LOCAL_POSITION_NED_ID);
+                Some(Observation::Position(LocalPosition {
+                    position_ned_m: [f64::from(p.x), f64::from(p.y), f64::from(p.z)],
+                    velocity_ned_m_s: [f64::from(p.vx), f64::from(p.vy), f64::from(p.vz)],
+                }))
+            }
+            MavMessage::ATTITUDE(a) => {
+                self.streams.saw(now_s, ATTITUDE_ID);
+                Some(Observation::Yaw(f64::from(a.yaw)))
+            }
             MavMessage::COMMAND_ACK(ack) => {
                 if ack.target_system != 0 && ack.target_system != self.config.system_id {
                     return None;
@@ -213,16 +357,73 @@ impl AutopilotSession {
         }
     }
 
-    fn handle_heartbeat(&mut self, sender: (u8, u8), hb: &HEARTBEAT_DATA) -> Option<Observation> {
-        let flavour = Flavour::from_autopilot(hb.autopilot)?;
-        match self.autopilot {
-            None => {
-                tracing::info!(system_id = sender.0, component_id = sender.1, %flavour, "autopilot found");
-                self.autopilot = Some((sender.0, sender.1, flavour));
-            }
-            Some((s, c, _)) if (s, c) != sender => return None,
-            Some(_) => {}
+    /// DISTANCE_SENSOR: used only from a configured sensor (signed if required); the autopilot's
+    /// own re-publication of its rangefinders is ignored quietly, anything else counted.
+    fn handle_range(
+        &mut self,
+        now_s: f64,
+        sender: (u8, u8),
+        signed: bool,
+        ds: &DISTANCE_SENSOR_DATA,
+    ) -> Option<Observation> {
+        if sender == self.config.autopilot_id {
+            return None;
         }
+        let source = if sender == self.config.acoustic_sensor_id {
+            Some(RangeSource::Acoustic)
+        } else if sender == self.config.rangefinder_id {
+            Some(RangeSource::Rangefinder)
+        } else {
+            None
+        };
+        let trusted = signed || !self.config.require_signed_sensors;
+        match source {
+            Some(source) if trusted => range_observation(ds, source),
+            _ => {
+                self.foreign.ranges += 1;
+                if let Some(n) = self.foreign_range_log.due(now_s) {
+                    tracing::warn!(
+                        system_id = sender.0,
+                        component_id = sender.1,
+                        signed,
+                        unused_since_last_log = n,
+                        total = self.foreign.ranges,
+                        "DISTANCE_SENSOR from a sender that is not the configured sensor: not used"
+                    );
+                }
+                None
+            }
+        }
+    }
+
+    fn handle_heartbeat(
+        &mut self,
+        now_s: f64,
+        sender: (u8, u8),
+        hb: &HEARTBEAT_DATA,
+    ) -> Option<Observation> {
+        let flavour = Flavour::from_autopilot(hb.autopilot)?;
+        if sender != self.config.autopilot_id {
+            self.foreign.autopilots += 1;
+            if let Some(n) = self.foreign_autopilot_log.due(now_s) {
+                tracing::warn!(
+                    system_id = sender.0,
+                    component_id = sender.1,
+                    %flavour,
+                    unused_since_last_log = n,
+                    configured = ?self.config.autopilot_id,
+                    "HEARTBEAT of an autopilot that is not the configured one: ignored"
+                );
+            }
+            return None;
+        }
+        if self.autopilot.is_none() {
+            tracing::info!(system_id = sender.0, component_id = sender.1, %flavour, "autopilot found");
+        }
+        self.autopilot = Some((sender.0, sender.1, flavour));
+        self.streams.set_target(sender.0, sender.1, flavour);
+        self.custom_mode = Some(hb.custom_mode);
+        self.check_release(now_s);
         let status = VehicleStatus {
             armed: hb.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED),
             companion_mode: is_companion_mode(flavour, hb.custom_mode),
@@ -244,12 +445,59 @@ impl AutopilotSession {
         }
     }
 
-    /// Hands the vehicle back to a hold mode (LOITER / AUTO.LOITER).
+    /// Hands the vehicle back: stops streaming setpoints and asks for the flavour's hold mode
+    /// (ArduPilot LOITER, then BRAKE if refused; PX4 AUTO.LOITER, then POSCTL), resending until
+    /// COMMAND_ACK accepts it; [`Self::release_status`] reports when a HEARTBEAT confirms it.
     pub fn release(&mut self, now_s: f64) {
-        if let Some(flavour) = self.flavour() {
-            self.request_mode(now_s, hold_custom_mode(flavour));
+        self.stop_streaming();
+        if matches!(self.release, ReleaseStatus::Pending { .. } | ReleaseStatus::Confirmed { .. }) {
+            return;
         }
         self.handshake = Handshake::Released;
+        let Some(flavour) = self.flavour() else {
+            self.release = ReleaseStatus::Failed;
+            return;
+        };
+        self.release = ReleaseStatus::Pending { since_s: now_s, acked: false };
+        self.release_modes = vec![fallback_hold_custom_mode(flavour), hold_custom_mode(flavour)];
+        self.request_next_hold_mode(now_s);
+    }
+
+    /// Asks for the next hold mode in the list; the release fails when none is left.
+    fn request_next_hold_mode(&mut self, now_s: f64) {
+        let (Some(flavour), Some(mode)) = (self.flavour(), self.release_modes.pop()) else {
+            self.release = ReleaseStatus::Failed;
+            tracing::warn!("hand-back failed: the autopilot refused every hold mode");
+            return;
+        };
+        let (p2, p3) = set_mode_params(flavour, mode);
+        let base = f32::from(MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED.bits());
+        let params = [base, p2, p3, 0.0, 0.0, 0.0, 0.0];
+        self.pending = Some(Pending {
+            command: MavCmd::MAV_CMD_DO_SET_MODE,
+            params,
+            sent_at_s: now_s,
+            attempts: 1,
+            timeout_s: RELEASE_RETRY_S,
+            max_attempts: RELEASE_ATTEMPTS,
+        });
+        self.push_command(MavCmd::MAV_CMD_DO_SET_MODE, params, 0);
+    }
+
+    /// Confirmed once the mode command was accepted and a HEARTBEAT shows a mode that is not the
+    /// companion mode.
+    fn check_release(&mut self, now_s: f64) {
+        let ReleaseStatus::Pending { since_s, acked: true } = self.release else { return };
+        let (Some(flavour), Some(mode)) = (self.flavour(), self.custom_mode) else { return };
+        if !is_companion_mode(flavour, mode) {
+            let after_s = now_s - since_s;
+            self.release = ReleaseStatus::Confirmed { after_s };
+            if after_s > RELEASE_DEADLINE_S {
+                tracing::warn!(after_s, "hand-back confirmed late");
+            } else {
+                tracing::info!(after_s, custom_mode = mode, "handed back to a hold mode");
+            }
+        }
     }
 
     fn request_mode(&mut self, now_s: f64, custom_mode: u32) {
@@ -260,8 +508,25 @@ impl AutopilotSession {
     }
 
     fn send_command(&mut self, now_s: f64, command: MavCmd, params: [f32; 7]) {
-        self.pending = Some(Pending { command, params, sent_at_s: now_s, attempts: 1 });
+        self.pending = Some(Pending {
+            command,
+            params,
+            sent_at_s: now_s,
+            attempts: 1,
+            timeout_s: self.config.command_timeout_s,
+            max_attempts: self.config.command_attempts,
+        });
         self.push_command(command, params, 0);
+    }
+
+    /// A STATUSTEXT to the ground station (truncated to the message's 50 bytes).
+    pub fn send_statustext(&mut self, severity: MavSeverity, text: &str) {
+        let mut bytes = [0u8; 50];
+        for (b, c) in bytes.iter_mut().zip(text.bytes()) {
+            *b = c;
+        }
+        let data = STATUSTEXT_DATA { severity, text: bytes.into(), ..Default::default() };
+        self.outbox.push_back(MavMessage::STATUSTEXT(data));
     }
 
     fn push_command(&mut self, command: MavCmd, params: [f32; 7], confirmation: u8) {
@@ -286,10 +551,16 @@ impl AutopilotSession {
         if p.command != command {
             return;
         }
+        let releasing = matches!(self.release, ReleaseStatus::Pending { .. });
         match result {
             MavResult::MAV_RESULT_ACCEPTED => {
                 self.pending = None;
-                self.advance_handshake(now_s);
+                if let ReleaseStatus::Pending { since_s, .. } = self.release {
+                    self.release = ReleaseStatus::Pending { since_s, acked: true };
+                    self.check_release(now_s);
+                } else {
+                    self.advance_handshake(now_s);
+                }
             }
             MavResult::MAV_RESULT_TEMPORARILY_REJECTED | MavResult::MAV_RESULT_IN_PROGRESS => {
                 tracing::warn!(?command, ?result, "command not done yet; will retry");
@@ -300,7 +571,9 @@ impl AutopilotSession {
                 self.pending = None;
                 let why = format!("{command:?} refused: {other:?}");
                 tracing::warn!("{why}");
-                if self.handshake != Handshake::Released {
+                if releasing {
+                    self.request_next_hold_mode(now_s);
+                } else if self.handshake != Handshake::Released {
                     self.handshake = Handshake::Failed(why);
                 }
             }
@@ -360,6 +633,8 @@ impl AutopilotSession {
                 mavlink_version: 3,
             }));
         }
+        let outbox = &mut self.outbox;
+        self.streams.poll(now_s, |m| outbox.push_back(m));
         let Some(flavour) = self.flavour() else { return };
         if flavour == Flavour::Px4 {
             if let Some(mut msg) = self.last_setpoint.clone() {
@@ -377,13 +652,15 @@ impl AutopilotSession {
             }
         }
         if let Some(p) = self.pending {
-            if now_s - p.sent_at_s >= self.config.command_timeout_s {
-                if p.attempts >= self.config.command_attempts {
+            if now_s - p.sent_at_s >= p.timeout_s {
+                if p.attempts >= p.max_attempts {
                     self.pending = None;
                     let why =
                         format!("{:?}: no COMMAND_ACK after {} attempts", p.command, p.attempts);
                     tracing::warn!("{why}");
-                    if self.handshake != Handshake::Released {
+                    if matches!(self.release, ReleaseStatus::Pending { .. }) {
+                        self.release = ReleaseStatus::Failed;
+                    } else if self.handshake != Handshake::Released {
                         self.handshake = Handshake::Failed(why);
                     }
                 } else {
@@ -463,7 +740,7 @@ pub fn setpoint_message(
 }
 
 /// A forward DISTANCE_SENSOR as a range sample; out-of-range readings come back as quality 1.
-fn range_observation(ds: &DISTANCE_SENSOR_DATA) -> Option<Observation> {
+fn range_observation(ds: &DISTANCE_SENSOR_DATA, source: RangeSource) -> Option<Observation> {
     if ds.orientation != MavSensorOrientation::MAV_SENSOR_ROTATION_NONE {
         return None;
     }
@@ -480,7 +757,7 @@ fn range_observation(ds: &DISTANCE_SENSOR_DATA) -> Option<Observation> {
             quality,
             variance_m2,
         },
-        optical: ds.mavtype == MavDistanceSensor::MAV_DISTANCE_SENSOR_LASER,
+        source,
     })
 }
 
@@ -620,7 +897,8 @@ mod tests {
             max_distance: 200,
             signal_quality: 80,
             covariance: 4,
-            mavtype: MavDistanceSensor::MAV_DISTANCE_SENSOR_ULTRASOUND,
+            mavtype:
+                propsonar_dialect::propsonar::MavDistanceSensor::MAV_DISTANCE_SENSOR_ULTRASOUND,
             ..Default::default()
         };
         let obs = s.handle_message(
@@ -628,8 +906,8 @@ mod tests {
             &MavHeader { system_id: 1, component_id: 158, sequence: 0 },
             &MavMessage::DISTANCE_SENSOR(ds.clone()),
         );
-        let Some(Observation::Range { sample, optical }) = obs else { panic!("{obs:?}") };
-        assert!(!optical);
+        let Some(Observation::Range { sample, source }) = obs else { panic!("{obs:?}") };
+        assert_eq!(source, RangeSource::Acoustic);
         assert!((sample.distance_m - 0.15).abs() < 1e-12 && sample.quality == 80);
         assert!((sample.variance_m2.expect("known") - 4e-4).abs() < 1e-12);
         let far = DISTANCE_SENSOR_DATA { current_distance: 201, ..ds };
@@ -641,6 +919,189 @@ mod tests {
         assert!(
             matches!(obs, Some(Observation::Range { sample, .. }) if sample.quality == 1),
             "out of range is invalid"
+        );
+    }
+
+    fn ds(cm: u16) -> MavMessage {
+        MavMessage::DISTANCE_SENSOR(DISTANCE_SENSOR_DATA {
+            current_distance: cm,
+            min_distance: 5,
+            max_distance: 200,
+            signal_quality: 90,
+            ..Default::default()
+        })
+    }
+
+    fn from(system_id: u32, component_id: u8) -> MavHeader {
+        MavHeader { system_id, component_id, sequence: 0 }
+    }
+
+    #[test]
+    fn ranges_only_from_the_configured_sensors_others_counted() {
+        let mut s = AutopilotSession::new(SessionConfig::default());
+        // an outside peer, a sensor on another vehicle, the right compid on the wrong sysid
+        for h in [from(42, 158), from(2, 158), from(1, 160), from(255, 190)] {
+            assert_eq!(s.handle_message(0.0, &h, &ds(30)), None, "{h:?}");
+        }
+        assert_eq!(s.foreign().ranges, 4);
+        let acoustic = s.handle_message(0.1, &from(1, 158), &ds(30));
+        assert!(matches!(acoustic, Some(Observation::Range { source: RangeSource::Acoustic, .. })));
+        let laser = s.handle_message(0.1, &from(1, 159), &ds(30));
+        assert!(matches!(laser, Some(Observation::Range { source: RangeSource::Rangefinder, .. })));
+        // the autopilot's own DISTANCE_SENSOR stream: ignored, not counted as foreign
+        assert_eq!(s.handle_message(0.2, &autopilot_header(), &ds(30)), None);
+        assert_eq!(s.foreign().ranges, 4);
+        // configured ids elsewhere
+        let cfg = SessionConfig { acoustic_sensor_id: (7, 42), ..SessionConfig::for_vehicle(7) };
+        let mut s = AutopilotSession::new(cfg);
+        assert_eq!(s.handle_message(0.0, &from(1, 158), &ds(30)), None);
+        assert!(s.handle_message(0.0, &from(7, 42), &ds(30)).is_some());
+    }
+
+    #[test]
+    fn signed_sensors_required_means_unsigned_frames_are_not_used() {
+        let cfg = SessionConfig { require_signed_sensors: true, ..SessionConfig::default() };
+        let mut s = AutopilotSession::new(cfg);
+        assert_eq!(s.handle_frame(0.0, &from(1, 158), &ds(30), false), None);
+        assert_eq!(s.foreign().ranges, 1);
+        assert!(s.handle_frame(0.0, &from(1, 158), &ds(30), true).is_some());
+    }
+
+    #[test]
+    fn an_impostor_autopilot_heartbeating_first_is_not_adopted() {
+        let mut s = AutopilotSession::new(SessionConfig::default());
+        let hb = heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA, 4, true);
+        // a second vehicle (or a spoofer) on the same network heartbeats first
+        assert_eq!(s.handle_message(0.0, &from(2, 1), &hb), None);
+        assert_eq!(s.handle_message(0.0, &from(1, 2), &hb), None);
+        assert_eq!(s.autopilot_id(), None);
+        assert_eq!(s.foreign().autopilots, 2);
+        let pos = MavMessage::LOCAL_POSITION_NED(Default::default());
+        assert_eq!(s.handle_message(0.1, &from(2, 1), &pos), None, "its position is not used");
+        let px4 = heartbeat(MavAutopilot::MAV_AUTOPILOT_PX4, 6 << 16, true);
+        assert!(s.handle_message(0.2, &autopilot_header(), &px4).is_some());
+        assert_eq!((s.autopilot_id(), s.flavour()), (Some((1, 1)), Some(Flavour::Px4)));
+        assert_eq!(s.handle_message(0.3, &from(2, 1), &hb), None);
+        assert_eq!(s.flavour(), Some(Flavour::Px4), "the impostor does not change the flavour");
+    }
+
+    fn ack(command: MavCmd, result: MavResult) -> MavMessage {
+        MavMessage::COMMAND_ACK(propsonar_dialect::propsonar::COMMAND_ACK_DATA {
+            command,
+            result,
+            target_system: 1,
+            target_component: COMPANION_COMPONENT_ID,
+            ..Default::default()
+        })
+    }
+
+    fn mode_requests(msgs: &[MavMessage]) -> Vec<f32> {
+        msgs.iter()
+            .filter_map(|m| match m {
+                MavMessage::COMMAND_LONG(c) if c.command == MavCmd::MAV_CMD_DO_SET_MODE => {
+                    Some(c.param2)
+                }
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn release_asks_for_loiter_falls_back_to_brake_and_is_confirmed_by_ack_and_heartbeat() {
+        let mut s = AutopilotSession::new(SessionConfig::default());
+        let guided = heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA, 4, true);
+        s.handle_message(0.0, &autopilot_header(), &guided);
+        s.send_setpoint(0.0, &hold());
+        drain(&mut s);
+        s.release(10.0);
+        assert_eq!(s.handshake(), &Handshake::Released);
+        assert_eq!(mode_requests(&drain(&mut s)), vec![5.0], "LOITER first");
+        // no answer: resent quickly
+        s.poll(10.3);
+        assert_eq!(mode_requests(&drain(&mut s)), vec![5.0]);
+        // LOITER refused (no position estimate good enough): BRAKE
+        s.handle_message(
+            10.35,
+            &autopilot_header(),
+            &ack(MavCmd::MAV_CMD_DO_SET_MODE, MavResult::MAV_RESULT_FAILED),
+        );
+        assert_eq!(mode_requests(&drain(&mut s)), vec![17.0]);
+        s.handle_message(
+            10.4,
+            &autopilot_header(),
+            &ack(MavCmd::MAV_CMD_DO_SET_MODE, MavResult::MAV_RESULT_ACCEPTED),
+        );
+        assert!(matches!(s.release_status(), ReleaseStatus::Pending { acked: true, .. }));
+        // a HEARTBEAT still in GUIDED does not confirm it; one in BRAKE does
+        s.handle_message(10.5, &autopilot_header(), &guided);
+        assert!(matches!(s.release_status(), ReleaseStatus::Pending { .. }));
+        let brake = heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA, 17, true);
+        s.handle_message(10.9, &autopilot_header(), &brake);
+        let ReleaseStatus::Confirmed { after_s } = s.release_status() else {
+            panic!("{:?}", s.release_status())
+        };
+        assert!((after_s - 0.9).abs() < 1e-9);
+        // and no setpoint after the release, however long we poll
+        for i in 0..40 {
+            s.poll(11.0 + f64::from(i) * 0.05);
+        }
+        assert!(drain(&mut s)
+            .iter()
+            .all(|m| !matches!(m, MavMessage::SET_POSITION_TARGET_LOCAL_NED(_))));
+    }
+
+    #[test]
+    fn px4_release_stops_the_stream_and_asks_for_auto_loiter() {
+        let mut s = AutopilotSession::new(SessionConfig::default());
+        let offboard = heartbeat(MavAutopilot::MAV_AUTOPILOT_PX4, 6 << 16, true);
+        s.handle_message(0.0, &autopilot_header(), &offboard);
+        s.send_setpoint(0.0, &hold());
+        s.release(0.1);
+        let msgs = drain(&mut s);
+        assert_eq!(mode_requests(&msgs), vec![4.0]);
+        for i in 0..20 {
+            s.poll(0.1 + f64::from(i) * 0.05);
+        }
+        assert!(drain(&mut s)
+            .iter()
+            .all(|m| !matches!(m, MavMessage::SET_POSITION_TARGET_LOCAL_NED(_))));
+        // every attempt unanswered: failed, reported
+        for i in 0..40 {
+            s.poll(2.0 + f64::from(i) * 0.25);
+        }
+        assert_eq!(s.release_status(), ReleaseStatus::Failed);
+    }
+
+    #[test]
+    fn the_session_asks_the_autopilot_for_position_and_attitude_until_they_arrive() {
+        let mut s = AutopilotSession::new(SessionConfig::default());
+        s.poll(0.0);
+        assert!(drain(&mut s).iter().all(|m| !matches!(m, MavMessage::COMMAND_LONG(_))));
+        let hb = heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA, 5, false);
+        s.handle_message(0.0, &autopilot_header(), &hb);
+        s.poll(0.05);
+        let asked: Vec<f32> = drain(&mut s)
+            .iter()
+            .filter_map(|m| match m {
+                MavMessage::COMMAND_LONG(c)
+                    if c.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL =>
+                {
+                    Some(c.param1)
+                }
+                _ => None,
+            })
+            .collect();
+        assert_eq!(asked, vec![32.0, 30.0]);
+        s.handle_message(
+            0.2,
+            &autopilot_header(),
+            &MavMessage::LOCAL_POSITION_NED(Default::default()),
+        );
+        s.handle_message(0.2, &autopilot_header(), &MavMessage::ATTITUDE(Default::default()));
+        s.poll(1.5);
+        assert!(
+            drain(&mut s).iter().all(|m| !matches!(m, MavMessage::COMMAND_LONG(_))),
+            "arrived: no more requests"
         );
     }
 }

@@ -26,6 +26,24 @@ pub const MAX_SPEED_M_S: f64 = 0.06;
 /// value reproduces the paper's rangefinder rise time of about 3.8 s.
 pub const PAPER_KP: f64 = 0.55;
 
+/// Plausibility window (s): the issue asks for a 1 cm/s creep to be caught within 1 s.
+pub const PLAUSIBILITY_WINDOW_S: f64 = 1.0;
+/// Plausibility bound in standard deviations of the window's drift, with the noise the wall filter
+/// assumes (`measurement_std_m`, 12 mm, several times an honest sensor's scatter): honest sensors
+/// stay far below it (tested over 10 min), a 200 Hz forger's 1 cm in 1 s is above it.
+pub const PLAUSIBILITY_SIGMA: f64 = 3.0;
+/// Drift below this never trips (m): residual odometry/latency mismatch during 6 cm/s steps.
+pub const PLAUSIBILITY_FLOOR_M: f64 = 0.006;
+/// Noise of the local position estimate at each end of a window (m): EKF-grade, 1 mm/sqrt(s)
+/// drift over a 1 s window split between both ends.
+pub const POSITION_NOISE_M: f64 = 0.0005;
+/// Plausibility is judged from this long after the first estimate (s). The acoustic tracker
+/// settles over its first seconds (seen: 12-14 mm of implied-wall drift before 3 s in the SITL),
+/// well inside the default bound, so nothing is skipped by default.
+pub const PLAUSIBILITY_WARMUP_S: f64 = 0.0;
+/// Fewest samples in a window before it is judged.
+pub const PLAUSIBILITY_MIN_SAMPLES: u32 = 8;
+
 /// Which control law computes the setpoints.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -125,6 +143,18 @@ pub struct ControllerConfig {
     pub reacquire_after: u32,
     /// Age of an estimate's audio when it arrives (s): odometry is looked up at now - latency.
     pub sensor_latency_s: f64,
+    /// Plausibility: sliding window over which the implied wall's drift is judged (s).
+    pub plausibility_window_s: f64,
+    /// Plausibility: bound in standard deviations of the drift.
+    pub plausibility_sigma: f64,
+    /// Plausibility: drift below this never trips (m).
+    pub plausibility_floor_m: f64,
+    /// Plausibility: local position estimate noise over a window (m).
+    pub position_noise_m: f64,
+    /// Plausibility: fewest samples in a judged window.
+    pub plausibility_min_samples: u32,
+    /// Plausibility: nothing is judged until this long after the first estimate (s).
+    pub plausibility_warmup_s: f64,
 }
 
 impl Default for ControllerConfig {
@@ -157,43 +187,58 @@ impl Default for ControllerConfig {
             reacquire_after: 8,
             // one 2048-sample frame at 44.1 kHz is 46 ms; its centre is 23 ms old at the end.
             sensor_latency_s: 0.03,
+            plausibility_window_s: PLAUSIBILITY_WINDOW_S,
+            plausibility_sigma: PLAUSIBILITY_SIGMA,
+            plausibility_floor_m: PLAUSIBILITY_FLOOR_M,
+            position_noise_m: POSITION_NOISE_M,
+            plausibility_min_samples: PLAUSIBILITY_MIN_SAMPLES,
+            plausibility_warmup_s: PLAUSIBILITY_WARMUP_S,
         }
     }
 }
 
 impl ControllerConfig {
-    /// Checks every field; the controller refuses an invalid configuration.
+    /// Checks every field against its range; the controller refuses an invalid configuration.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        fn pos(field: &'static str, v: f64) -> Result<(), ConfigError> {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(ConfigError::OutOfRange { field, value: v, range: "> 0" })
+        /// (field, value, lowest, highest, whether the lowest is allowed, the range as text)
+        type Check = (&'static str, f64, f64, f64, bool, &'static str);
+        let checks: [Check; 22] = [
+            ("min_distance_m", self.min_distance_m, 0.0, 5.0, false, "(0, 5] m"),
+            ("estimate_stale_s", self.estimate_stale_s, 0.0, 10.0, false, "(0, 10] s"),
+            ("position_stale_s", self.position_stale_s, 0.0, 10.0, false, "(0, 10] s"),
+            ("max_step_m", self.max_step_m, 0.0, 2.0, false, "(0, 2] m"),
+            ("max_speed_m_s", self.max_speed_m_s, 0.0, 2.0, false, "(0, 2] m/s"),
+            ("paper_kp", self.paper_kp, 0.0, 10.0, false, "(0, 10]"),
+            ("reference_gain_per_s", self.reference_gain_per_s, 0.0, 100.0, false, "(0, 100] /s"),
+            ("integral_gain_per_s", self.integral_gain_per_s, 0.0, 100.0, true, "[0, 100] /s"),
+            ("integral_limit_m", self.integral_limit_m, 0.0, 1.0, true, "[0, 1] m"),
+            ("integral_band_m", self.integral_band_m, 0.0, 1.0, true, "[0, 1] m"),
+            ("velocity_gain_per_s", self.velocity_gain_per_s, 0.0, 100.0, false, "(0, 100] /s"),
+            ("wall_process_noise_m2_s", self.wall_process_noise_m2_s, 0.0, 1.0, true, "[0, 1]"),
+            ("measurement_std_m", self.measurement_std_m, 0.0, 1.0, false, "(0, 1] m"),
+            ("gate_sigma", self.gate_sigma, 0.0, 100.0, false, "(0, 100]"),
+            ("gate_floor_m", self.gate_floor_m, 0.0, 5.0, true, "[0, 5] m"),
+            ("sensor_latency_s", self.sensor_latency_s, 0.0, 1.0, true, "[0, 1] s"),
+            ("plausibility_window_s", self.plausibility_window_s, 0.1, 60.0, true, "[0.1, 60] s"),
+            ("plausibility_sigma", self.plausibility_sigma, 0.0, 100.0, false, "(0, 100]"),
+            ("plausibility_floor_m", self.plausibility_floor_m, 0.0, 1.0, true, "[0, 1] m"),
+            ("position_noise_m", self.position_noise_m, 0.0, 1.0, true, "[0, 1] m"),
+            ("plausibility_warmup_s", self.plausibility_warmup_s, 0.0, 60.0, true, "[0, 60] s"),
+            (
+                "plausibility_min_samples",
+                f64::from(self.plausibility_min_samples),
+                3.0,
+                1000.0,
+                true,
+                "3..=1000",
+            ),
+        ];
+        for (field, value, low, high, low_ok, range) in checks {
+            let above = if low_ok { value >= low } else { value > low };
+            if !(value.is_finite() && above && value <= high) {
+                return Err(ConfigError::OutOfRange { field, value, range });
             }
         }
-        fn nonneg(field: &'static str, v: f64) -> Result<(), ConfigError> {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(ConfigError::OutOfRange { field, value: v, range: ">= 0" })
-            }
-        }
-        pos("min_distance_m", self.min_distance_m)?;
-        pos("estimate_stale_s", self.estimate_stale_s)?;
-        pos("position_stale_s", self.position_stale_s)?;
-        pos("max_step_m", self.max_step_m)?;
-        pos("max_speed_m_s", self.max_speed_m_s)?;
-        pos("paper_kp", self.paper_kp)?;
-        pos("reference_gain_per_s", self.reference_gain_per_s)?;
-        nonneg("integral_gain_per_s", self.integral_gain_per_s)?;
-        nonneg("integral_limit_m", self.integral_limit_m)?;
-        nonneg("integral_band_m", self.integral_band_m)?;
-        pos("velocity_gain_per_s", self.velocity_gain_per_s)?;
-        nonneg("wall_process_noise_m2_s", self.wall_process_noise_m2_s)?;
-        pos("measurement_std_m", self.measurement_std_m)?;
-        pos("gate_sigma", self.gate_sigma)?;
-        nonneg("gate_floor_m", self.gate_floor_m)?;
-        nonneg("sensor_latency_s", self.sensor_latency_s)?;
         if self.min_quality > 100 {
             return Err(ConfigError::OutOfRange {
                 field: "min_quality",
@@ -201,11 +246,11 @@ impl ControllerConfig {
                 range: "0..=100",
             });
         }
-        if self.reacquire_after == 0 {
+        if !(1..=1000).contains(&self.reacquire_after) {
             return Err(ConfigError::OutOfRange {
                 field: "reacquire_after",
-                value: 0.0,
-                range: ">= 1",
+                value: f64::from(self.reacquire_after),
+                range: "1..=1000",
             });
         }
         Ok(())

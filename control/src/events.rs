@@ -12,6 +12,8 @@ pub enum HoldReason {
     PositionStale,
     /// Before the autopilot hands control over (PX4 wants setpoints before OFFBOARD).
     Priming,
+    /// The wall sensor drifted against the vehicle's own motion: held for the rest of the run.
+    SensorImplausible,
 }
 
 /// Why an estimate was not used.
@@ -65,6 +67,12 @@ pub enum ControlEvent {
     TargetClamped {
         requested_m: f64,
         limit_m: f64,
+    },
+    /// The implied wall drifted beyond the plausibility bound over the window: the sensor is not
+    /// believed any more and the controller holds.
+    SensorImplausible {
+        drift_m: f64,
+        bound_m: f64,
     },
 }
 

@@ -9,6 +9,7 @@ pub mod config;
 pub mod events;
 pub mod inputs;
 pub mod mission;
+pub mod plausibility;
 pub mod setpoint;
 pub mod wall_filter;
 pub mod wall_hold;
@@ -16,6 +17,7 @@ pub mod wall_hold;
 pub use config::{ConfigError, ControlLaw, ControllerConfig, OutputKind};
 pub use events::{ControlEvent, DisengageReason, HoldReason, RejectReason, TimedEvent};
 pub use inputs::{LocalPosition, RangeSample, Target, VehicleStatus};
+pub use plausibility::Implausible;
 pub use setpoint::{Setpoint, SetpointKind};
 pub use wall_hold::{EngageState, WallHoldController};
 

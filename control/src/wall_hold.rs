@@ -9,6 +9,7 @@ use std::collections::VecDeque;
 use super::config::{ConfigError, ControlLaw, ControllerConfig, OutputKind};
 use super::events::{ControlEvent, DisengageReason, HoldReason, RejectReason, TimedEvent};
 use super::inputs::{LocalPosition, RangeSample, Target, VehicleStatus};
+use super::plausibility::{Implausible, PlausibilityMonitor, PlausibilityParams};
 use super::setpoint::{Setpoint, SetpointKind};
 use super::wall_filter::{WallFilter, WallFilterParams, WallUpdate};
 
@@ -102,6 +103,8 @@ pub struct WallHoldController {
     axis: Option<Axis>,
     history: VecDeque<(f64, f64)>,
     wall: WallFilter,
+    plausibility: PlausibilityMonitor,
+    implausible: Option<Implausible>,
     accepted: Option<AcceptedRange>,
     reference_m: Option<f64>,
     integral_m: f64,
@@ -127,7 +130,17 @@ impl WallHoldController {
             gate_floor_m: config.gate_floor_m,
             reacquire_after: config.reacquire_after,
         });
+        let plausibility = PlausibilityMonitor::new(PlausibilityParams {
+            window_s: config.plausibility_window_s,
+            sigma: config.plausibility_sigma,
+            floor_m: config.plausibility_floor_m,
+            position_noise_m: config.position_noise_m,
+            min_samples: config.plausibility_min_samples,
+            warmup_s: config.plausibility_warmup_s,
+        });
         Ok(WallHoldController {
+            plausibility,
+            implausible: None,
             config,
             state: EngageState::Idle,
             target: None,
@@ -256,34 +269,64 @@ impl WallHoldController {
             return;
         }
         let forward_m = self.forward_at(now_s - self.config.sensor_latency_s);
-        if self.config.law == ControlLaw::Tracking {
-            let Some(forward_m) = forward_m else {
-                // Without odometry there is nothing to fuse with; the estimate is not used.
-                return;
-            };
+        let tracking = self.config.law == ControlLaw::Tracking;
+        if tracking && forward_m.is_none() {
+            // Without odometry there is nothing to fuse with; the estimate is not used.
+            return;
+        }
+        if let Some(forward_m) = forward_m {
+            // The wall filter runs for both laws: the tracking law flies on it, and its gate keeps
+            // outliers out of the plausibility window either way.
             let std_m = self.config.measurement_std_m.max(MIN_MEASUREMENT_STD_M);
             let variance_m2 = sample
                 .variance_m2
                 .filter(|v| v.is_finite() && *v > 0.0)
                 .unwrap_or(std_m * std_m)
                 .max(MIN_MEASUREMENT_STD_M * MIN_MEASUREMENT_STD_M);
-            match self.wall.update(now_s, forward_m + sample.distance_m, variance_m2) {
-                WallUpdate::Rejected { innovation_m } => {
+            let wall_measured_m = forward_m + sample.distance_m;
+            match self.wall.update(now_s, wall_measured_m, variance_m2) {
+                WallUpdate::Rejected { innovation_m } if tracking => {
                     let reason = RejectReason::Outlier { innovation_m };
                     self.push(now_s, ControlEvent::EstimateRejected(reason));
                     return;
                 }
-                WallUpdate::Reacquired => {
-                    let wall_forward_m = forward_m + sample.distance_m;
-                    self.push(now_s, ControlEvent::WallReacquired { wall_forward_m });
-                    self.reference_m = None;
+                WallUpdate::Rejected { .. } => {}
+                update => {
+                    if update == WallUpdate::Reacquired && tracking {
+                        let wall_forward_m = wall_measured_m;
+                        self.push(now_s, ControlEvent::WallReacquired { wall_forward_m });
+                        self.reference_m = None;
+                    }
+                    // a reacquired wall is offered too: a jump is a drift as well
+                    self.check_plausibility(now_s, wall_measured_m, variance_m2);
                 }
-                WallUpdate::Initialised | WallUpdate::Accepted { .. } => {}
             }
         }
         self.accepted =
             Some(AcceptedRange { at_s: now_s, distance_m: sample.distance_m, forward_m });
         self.paper_fresh = true;
+    }
+
+    fn check_plausibility(&mut self, now_s: f64, wall_measured_m: f64, variance_m2: f64) {
+        if self.implausible.is_some() {
+            return;
+        }
+        if let Some(verdict) = self.plausibility.offer(now_s, wall_measured_m, variance_m2) {
+            self.implausible = Some(verdict);
+            let (drift_m, bound_m) = (verdict.drift_m, verdict.bound_m);
+            self.push(now_s, ControlEvent::SensorImplausible { drift_m, bound_m });
+        }
+    }
+
+    /// Set once the wall sensor was declared implausible (latched: the controller holds from then
+    /// on and never moves towards the wall again).
+    pub fn implausible(&self) -> Option<Implausible> {
+        self.implausible
+    }
+
+    /// Largest drift/bound ratio of the plausibility test so far (1 = trip), and when (s).
+    pub fn plausibility_peak(&self) -> (f64, f64) {
+        (self.plausibility.peak_ratio(), self.plausibility.peak_at_s())
     }
 
     /// The controller's current wall-distance estimate (m), for logs.
@@ -321,6 +364,8 @@ impl WallHoldController {
 
         let hold_reason = if self.state == EngageState::Priming {
             Some(HoldReason::Priming)
+        } else if self.implausible.is_some() {
+            Some(HoldReason::SensorImplausible)
         } else if now_s - fix.at_s > self.config.position_stale_s {
             Some(HoldReason::PositionStale)
         } else {
@@ -544,6 +589,7 @@ impl WallHoldController {
         if changed {
             // A new axis invalidates the wall coordinate and the odometry history.
             self.wall.reset();
+            self.plausibility.reset();
             self.history.clear();
             self.accepted = None;
         }

@@ -9,15 +9,23 @@
 //! (no position in BODY_NED); PX4 enters OFFBOARD only after setpoints streamed above 2 Hz for 1 s
 //! and falls back to POSCTL after COM_OF_LOSS_T = 1 s without one. The vehicle is airborne from the
 //! start (the paper's vehicle hangs on an arm); disarmed it holds where it is.
+//!
+//! Streams: like a real autopilot on an extra port, LOCAL_POSITION_NED and ATTITUDE are sent only
+//! once asked for (MAV_CMD_SET_MESSAGE_INTERVAL, or ArduPilot's REQUEST_DATA_STREAM), unless the
+//! mock is built with [`StreamPolicy::Unsolicited`] (a port whose stream rates were configured).
+
+// REQUEST_DATA_STREAM is deprecated in common.xml; ArduPilot still honours it, so the mock does.
+#![allow(deprecated)]
 
 use std::collections::VecDeque;
 
 use propsonar_dialect::propsonar::{
     MavCmd, MavFrame, MavMessage, MavModeFlag, MavResult, MavSeverity, MavState, MavType,
     PositionTargetTypemask as Mask, ATTITUDE_DATA, COMMAND_ACK_DATA, COMMAND_LONG_DATA,
-    HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA, STATUSTEXT_DATA,
+    HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, REQUEST_DATA_STREAM_DATA,
+    SET_POSITION_TARGET_LOCAL_NED_DATA, STATUSTEXT_DATA,
 };
-use propsonar_dialect::MavHeader;
+use propsonar_dialect::{MavHeader, MessageData};
 
 use super::vehicle::{Guidance, Vehicle};
 use propsonar_autopilot::modes::{
@@ -40,6 +48,22 @@ pub const PHYSICS_DT_S: f64 = 0.002;
 pub const HEARTBEAT_RATE_HZ: f64 = 1.0;
 pub const POSITION_RATE_HZ: f64 = 20.0;
 pub const ATTITUDE_RATE_HZ: f64 = 20.0;
+/// Fastest stream the mock honours (s): ArduPilot caps at its main loop rate (400 Hz).
+const MIN_STREAM_INTERVAL_S: f64 = 0.0025;
+/// ArduPilot's REQUEST_DATA_STREAM ids for the groups carrying position and attitude.
+const DATA_STREAM_ALL: u8 = 0;
+const DATA_STREAM_POSITION: u8 = 6;
+const DATA_STREAM_EXTRA1: u8 = 10;
+
+/// Whether LOCAL_POSITION_NED and ATTITUDE flow before anyone asks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StreamPolicy {
+    /// Nothing until asked, like ArduCopter's SERIAL1+ (rates 0) or PX4's extra links.
+    #[default]
+    OnRequest,
+    /// At `POSITION_RATE_HZ` / `ATTITUDE_RATE_HZ` from the start (stream rates configured).
+    Unsolicited,
+}
 
 /// Why a SET_POSITION_TARGET_LOCAL_NED was not used (counted, for tests and the report).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -73,6 +97,8 @@ pub struct MockAutopilot {
     next_heartbeat_s: f64,
     next_position_s: f64,
     next_attitude_s: f64,
+    position_interval_s: Option<f64>,
+    attitude_interval_s: Option<f64>,
     counters: SetpointCounters,
     mode_changes: Vec<(f64, u32)>,
 }
@@ -103,9 +129,29 @@ impl MockAutopilot {
             next_heartbeat_s: 0.0,
             next_position_s: 0.0,
             next_attitude_s: 0.0,
+            position_interval_s: None,
+            attitude_interval_s: None,
             counters: SetpointCounters::default(),
             mode_changes: Vec::new(),
         }
+    }
+
+    /// The same mock with another stream policy.
+    pub fn with_streams(mut self, policy: StreamPolicy) -> Self {
+        let (p, a) = match policy {
+            StreamPolicy::OnRequest => (None, None),
+            StreamPolicy::Unsolicited => {
+                (Some(1.0 / POSITION_RATE_HZ), Some(1.0 / ATTITUDE_RATE_HZ))
+            }
+        };
+        self.position_interval_s = p;
+        self.attitude_interval_s = a;
+        self
+    }
+
+    /// Current (LOCAL_POSITION_NED, ATTITUDE) intervals (s); `None` = not streamed.
+    pub fn stream_intervals_s(&self) -> (Option<f64>, Option<f64>) {
+        (self.position_interval_s, self.attitude_interval_s)
     }
 
     pub fn flavour(&self) -> Flavour {
@@ -122,6 +168,11 @@ impl MockAutopilot {
 
     pub fn vehicle(&self) -> &Vehicle {
         &self.vehicle
+    }
+
+    /// The vehicle, for fault injection (gusts).
+    pub fn vehicle_mut(&mut self) -> &mut Vehicle {
+        &mut self.vehicle
     }
 
     pub fn armed(&self) -> bool {
@@ -169,8 +220,9 @@ impl MockAutopilot {
             self.outbox.push_back(self.heartbeat());
         }
         let time_boot_ms = (now_s * 1000.0) as u32;
-        if now_s >= self.next_position_s {
-            self.next_position_s = now_s + 1.0 / POSITION_RATE_HZ;
+        if let Some(interval_s) = self.position_interval_s.filter(|_| now_s >= self.next_position_s)
+        {
+            self.next_position_s = now_s + interval_s;
             let (p, v) = self.vehicle.reported_position();
             self.outbox.push_back(MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
                 time_boot_ms,
@@ -182,8 +234,9 @@ impl MockAutopilot {
                 vz: v[2] as f32,
             }));
         }
-        if now_s >= self.next_attitude_s {
-            self.next_attitude_s = now_s + 1.0 / ATTITUDE_RATE_HZ;
+        if let Some(interval_s) = self.attitude_interval_s.filter(|_| now_s >= self.next_attitude_s)
+        {
+            self.next_attitude_s = now_s + interval_s;
             self.outbox.push_back(MavMessage::ATTITUDE(ATTITUDE_DATA {
                 time_boot_ms,
                 roll: 0.0,
@@ -282,8 +335,47 @@ impl MockAutopilot {
         match message {
             MavMessage::COMMAND_LONG(cmd) => self.handle_command(now_s, header, cmd),
             MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp) => self.handle_setpoint(now_s, sp),
+            MavMessage::REQUEST_DATA_STREAM(r) => self.handle_data_stream_request(r),
             _ => {}
         }
+    }
+
+    /// ArduPilot's legacy stream request (PX4 ignores it).
+    fn handle_data_stream_request(&mut self, r: &REQUEST_DATA_STREAM_DATA) {
+        if self.flavour != Flavour::ArduPilot || !self.targets_us(r.target_system) {
+            return;
+        }
+        let interval = (r.start_stop != 0 && r.req_message_rate > 0)
+            .then(|| (1.0 / f64::from(r.req_message_rate)).max(MIN_STREAM_INTERVAL_S));
+        let id = r.req_stream_id as u8;
+        if id == DATA_STREAM_POSITION || id == DATA_STREAM_ALL {
+            self.position_interval_s = interval;
+        }
+        if id == DATA_STREAM_EXTRA1 || id == DATA_STREAM_ALL {
+            self.attitude_interval_s = interval;
+        }
+    }
+
+    /// MAV_CMD_SET_MESSAGE_INTERVAL: param1 message id, param2 interval (us; -1 off, 0 default).
+    fn set_message_interval(&mut self, cmd: &COMMAND_LONG_DATA) -> MavResult {
+        let (id, interval_us) = (cmd.param1, cmd.param2);
+        let interval_s = if interval_us == -1.0 {
+            None
+        } else if interval_us == 0.0 {
+            Some(1.0 / POSITION_RATE_HZ)
+        } else if interval_us.is_finite() && interval_us > 0.0 {
+            Some((f64::from(interval_us) * 1e-6).max(MIN_STREAM_INTERVAL_S))
+        } else {
+            return MavResult::MAV_RESULT_DENIED;
+        };
+        if id == LOCAL_POSITION_NED_DATA::ID as f32 {
+            self.position_interval_s = interval_s;
+        } else if id == ATTITUDE_DATA::ID as f32 {
+            self.attitude_interval_s = interval_s;
+        } else {
+            return MavResult::MAV_RESULT_UNSUPPORTED;
+        }
+        MavResult::MAV_RESULT_ACCEPTED
     }
 
     fn ack(&mut self, header: &MavHeader, command: MavCmd, result: MavResult) {
@@ -354,6 +446,7 @@ impl MockAutopilot {
                     }
                 }
             }
+            MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL => self.set_message_interval(cmd),
             _ => MavResult::MAV_RESULT_UNSUPPORTED,
         };
         self.ack(header, cmd.command, result);

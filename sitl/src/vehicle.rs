@@ -65,6 +65,7 @@ pub struct Vehicle {
     yaw_rad: f64,
     guidance: Guidance,
     ekf_bias_m: [f64; 3],
+    gust_ned_m_s2: [f64; 3],
     rng: ChaCha8Rng,
 }
 
@@ -78,6 +79,7 @@ impl Vehicle {
             yaw_rad,
             guidance: Guidance::Position { target_ned_m: position_ned_m },
             ekf_bias_m: [0.0; 3],
+            gust_ned_m_s2: [0.0; 3],
             rng: ChaCha8Rng::seed_from_u64(seed),
         }
     }
@@ -100,6 +102,17 @@ impl Vehicle {
 
     pub fn guidance(&self) -> Guidance {
         self.guidance
+    }
+
+    /// An extra acceleration on top of the constant push (a wind gust; fault injection), LOCAL_NED
+    /// (m/s^2); zero to end it.
+    pub fn set_gust(&mut self, gust_ned_m_s2: [f64; 3]) {
+        self.gust_ned_m_s2 = gust_ned_m_s2;
+    }
+
+    /// The offset of the estimated position from the true one (m).
+    pub fn ekf_error_m(&self) -> [f64; 3] {
+        self.ekf_bias_m
     }
 
     pub fn set_guidance(&mut self, guidance: Guidance) {
@@ -166,6 +179,7 @@ impl Vehicle {
             let a = ((v_cmd[i] - self.velocity_ned_m_s[i]) / p.velocity_time_constant_s)
                 .clamp(-p.max_accel_m_s2, p.max_accel_m_s2)
                 + push[i]
+                + self.gust_ned_m_s2[i]
                 + turbulence_scale * self.rng.sample::<f64, _>(StandardNormal);
             self.velocity_ned_m_s[i] += a * dt_s;
             self.position_ned_m[i] += self.velocity_ned_m_s[i] * dt_s;

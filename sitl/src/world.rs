@@ -1,6 +1,8 @@
 //! The in-process SITL world on a virtual clock: mock autopilot + vehicle, wall sensors and the
 //! companion core, wired through real MAVLink frames, with fault injection (sensor stalls,
-//! outlier readings, link drops, a pilot taking over). Runs much faster than real time.
+//! outlier readings, link drops, a pilot taking over; and for the fault campaign forged sensors,
+//! an impostor autopilot, wind gusts, a mission abort and on-request streams). Runs much faster
+//! than real time.
 
 use std::collections::VecDeque;
 
@@ -9,15 +11,21 @@ use rand_chacha::ChaCha8Rng;
 
 use propsonar_dialect::MavHeader;
 
-use super::mock_autopilot::{MockAutopilot, SetpointCounters};
+use super::mock_autopilot::{MockAutopilot, SetpointCounters, StreamPolicy};
 use super::sensor::{RangefinderSensor, SensorReading, WallSensor};
+use super::vehicle::Guidance;
 use super::vehicle::{Vehicle, VehicleParams};
 use super::wire::WirePipe;
 use propsonar_autopilot::companion::{CompanionCore, Feedback};
 use propsonar_autopilot::modes::Flavour;
-use propsonar_autopilot::session::SessionConfig;
+use propsonar_autopilot::session::{ForeignCounters, ReleaseStatus, SessionConfig};
 use propsonar_control::mission::{LogRow, Mission, MissionMetrics, RunnerState};
+use propsonar_control::Implausible;
 use propsonar_control::{ConfigError, ControlEvent, ControllerConfig, TimedEvent};
+use propsonar_dialect::propsonar::{
+    MavAutopilot, MavDistanceSensor, MavMessage, MavModeFlag, MavSensorOrientation, MavState,
+    MavType, DISTANCE_SENSOR_DATA, HEARTBEAT_DATA,
+};
 
 /// World step (s): 200 Hz is fine for the message timing; physics steps inside the autopilot.
 pub const WORLD_DT_S: f64 = 0.005;
@@ -42,6 +50,35 @@ pub struct FaultPlan {
     pub outlier_probability: f64,
     /// The pilot switches to position hold at this time.
     pub pilot_takeover_s: Option<f64>,
+}
+
+/// A peer sending DISTANCE_SENSOR that starts at the true distance and creeps away from it (the
+/// worst case: it follows the vehicle's true motion, so only the creep is wrong).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Forger {
+    /// The (system id, component id) it sends as: its own, or a configured sensor's (spoofed).
+    pub sender: (u8, u8),
+    pub start_s: f64,
+    pub rate_hz: f64,
+    /// How fast the forged distance walks away from the truth (m/s; + = farther).
+    pub creep_m_s: f64,
+    /// Sent as a laser (rangefinder) reading, else as ultrasound.
+    pub optical: bool,
+}
+
+/// Faults beyond the demo's [`FaultPlan`] (the demo never sets these; the fault campaign does).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ExtraFaults {
+    pub forgers: Vec<Forger>,
+    /// The mock autopilot streams position and attitude only when asked (a real autopilot's extra
+    /// port); by default the world's port has its stream rates configured.
+    pub streams_on_request: bool,
+    /// Gusts towards the wall: (start_s, duration_s, acceleration m/s^2 along north).
+    pub gusts: Vec<(f64, f64, f64)>,
+    /// The companion is told to stop (SIGINT / SIGTERM) at this time.
+    pub abort_s: Option<f64>,
+    /// Another vehicle's autopilot (sysid 2) heartbeats from the start, before ours.
+    pub impostor_autopilot: bool,
 }
 
 impl FaultPlan {
@@ -85,6 +122,16 @@ pub struct WorldResult {
     /// Virtual time simulated (s).
     pub simulated_s: f64,
     pub setpoints_sent: u64,
+    /// Smallest true wall distance of any position target the autopilot flew (m).
+    pub min_commanded_true_distance_m: f64,
+    /// Largest drift/bound ratio of the controller's plausibility test (1 = trip), and when (s).
+    pub plausibility_peak: (f64, f64),
+    pub implausible: Option<Implausible>,
+    /// Frames the companion refused (unknown range senders, other autopilots).
+    pub foreign: ForeignCounters,
+    pub release: ReleaseStatus,
+    /// Time from the hand-back request to the autopilot's mode change, when there was one (s).
+    pub release_latency_s: Option<f64>,
 }
 
 impl WorldResult {
@@ -130,17 +177,75 @@ struct SensorSlot {
     pipe: WirePipe,
 }
 
+/// A forged DISTANCE_SENSOR reading of `distance_m`.
+fn forged_message(f: &Forger, time_boot_ms: u32, distance_m: f64) -> MavMessage {
+    let cm = (distance_m * 100.0).round().clamp(0.0, f64::from(u16::MAX)) as u16;
+    MavMessage::DISTANCE_SENSOR(DISTANCE_SENSOR_DATA {
+        time_boot_ms,
+        min_distance: 1,
+        max_distance: 500,
+        current_distance: cm,
+        mavtype: if f.optical {
+            MavDistanceSensor::MAV_DISTANCE_SENSOR_LASER
+        } else {
+            MavDistanceSensor::MAV_DISTANCE_SENSOR_ULTRASOUND
+        },
+        id: 0,
+        orientation: MavSensorOrientation::MAV_SENSOR_ROTATION_NONE,
+        covariance: 0,
+        signal_quality: 100,
+        ..Default::default()
+    })
+}
+
+/// HEARTBEAT of another vehicle's ArduPilot.
+fn impostor_heartbeat() -> MavMessage {
+    MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+        custom_mode: 4,
+        mavtype: MavType::MAV_TYPE_QUADROTOR,
+        autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+        base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+            | MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED,
+        system_status: MavState::MAV_STATE_ACTIVE,
+        mavlink_version: 3,
+    })
+}
+
+/// The impostor's system id.
+pub const IMPOSTOR_SYSTEM_ID: u8 = 2;
+
 /// Runs one mission to the end in the virtual-clock world. `acoustic` is the acoustic sensor
 /// (required for `Feedback::Acoustic`); the rangefinder always runs, as the paper's reference.
 pub fn run_world(
     config: &WorldConfig,
+    acoustic: Option<Box<dyn WallSensor>>,
+    progress: impl FnMut(f64),
+) -> Result<WorldResult, ConfigError> {
+    run_world_with(config, &ExtraFaults::default(), acoustic, progress)
+}
+
+/// [`run_world`] with the fault campaign's extra faults.
+pub fn run_world_with(
+    config: &WorldConfig,
+    extra: &ExtraFaults,
     acoustic: Option<Box<dyn WallSensor>>,
     mut progress: impl FnMut(f64),
 ) -> Result<WorldResult, ConfigError> {
     let start_north = config.wall_north_m - config.mission.initial_distance_m();
     let vehicle =
         Vehicle::new(config.vehicle, [start_north, 0.0, -1.5], 0.0, config.seed ^ 0x5eed_0001);
-    let mut autopilot = MockAutopilot::new(config.flavour, SYSTEM_ID, vehicle);
+    let policy =
+        if extra.streams_on_request { StreamPolicy::OnRequest } else { StreamPolicy::Unsolicited };
+    let mut autopilot = MockAutopilot::new(config.flavour, SYSTEM_ID, vehicle).with_streams(policy);
+    let mut forger_pipes: Vec<(WirePipe, f64)> =
+        extra.forgers.iter().map(|f| (WirePipe::new(), f.start_s)).collect();
+    let mut impostor_pipe = WirePipe::new();
+    let mut next_impostor_s = 0.0;
+    let mut min_commanded_true = f64::INFINITY;
+    let mut release_requested_s: Option<f64> = None;
+    let mut release_latency_s = None;
+    let mut aborted = false;
+    let settle_release = extra != &ExtraFaults::default();
     let session = SessionConfig { system_id: SYSTEM_ID, ..SessionConfig::default() };
     let mut companion = CompanionCore::new(
         config.mission.clone(),
@@ -189,6 +294,61 @@ pub fn run_world(
             if !taken_over && now >= t {
                 taken_over = true;
                 autopilot.pilot_takes_over(now);
+            }
+        }
+        let gust: f64 = extra
+            .gusts
+            .iter()
+            .filter(|&&(a, d, _)| now >= a && now < a + d)
+            .map(|&(_, _, g)| g)
+            .sum();
+        autopilot.vehicle_mut().set_gust([gust, 0.0, 0.0]);
+        if let Guidance::Position { target_ned_m } = autopilot.vehicle().guidance() {
+            let error_north = autopilot.vehicle().ekf_error_m()[0];
+            min_commanded_true =
+                min_commanded_true.min(config.wall_north_m - (target_ned_m[0] - error_north));
+        }
+        if extra.impostor_autopilot && now >= next_impostor_s {
+            // heartbeats before ours (t = 0) and at 1 Hz, from another vehicle's autopilot
+            next_impostor_s = now + 1.0;
+            let header = MavHeader {
+                system_id: u32::from(IMPOSTOR_SYSTEM_ID),
+                component_id: 1,
+                sequence: 0,
+            };
+            if let Some((h, m)) = impostor_pipe.carry(header, &impostor_heartbeat()) {
+                companion.handle_message(now, &h, &m);
+            }
+        }
+        for (f, (pipe, next_s)) in extra.forgers.iter().zip(forger_pipes.iter_mut()) {
+            while now + 1e-9 >= *next_s {
+                *next_s += 1.0 / f.rate_hz;
+                let forged_m = d + f.creep_m_s * (now - f.start_s);
+                let msg = forged_message(f, (now * 1000.0) as u32, forged_m);
+                let header = MavHeader {
+                    system_id: u32::from(f.sender.0),
+                    component_id: f.sender.1,
+                    sequence: 0,
+                };
+                if let Some((h, m)) = pipe.carry(header, &msg) {
+                    companion.handle_message(now, &h, &m);
+                }
+            }
+        }
+        if let Some(t) = extra.abort_s {
+            if !aborted && now >= t {
+                aborted = true;
+                if !companion.done() {
+                    release_requested_s = Some(now);
+                }
+                companion.release(now);
+            }
+        }
+        if release_latency_s.is_none() {
+            if let Some(t0) = release_requested_s {
+                if !autopilot.in_companion_mode() {
+                    release_latency_s = Some(now - t0);
+                }
             }
         }
         let link_down = FaultPlan::in_window(&config.faults.link_drops, now);
@@ -244,7 +404,11 @@ pub fn run_world(
         }
         if now + 1e-9 >= next_tick {
             next_tick += tick_period;
+            let was_done = companion.done();
             companion.tick(now, Some(d));
+            if !was_done && companion.done() && autopilot.in_companion_mode() {
+                release_requested_s.get_or_insert(now);
+            }
             while let Some(ev) = companion.runner_mut().controller_mut().poll_event() {
                 events.push(ev);
             }
@@ -257,7 +421,9 @@ pub fn run_world(
                 }
             }
             progress(now / max_s);
-            if companion.done() && !autopilot.in_companion_mode() {
+            // campaign runs also wait for the hand-back's HEARTBEAT confirmation
+            let settled = !settle_release || companion.release_settled();
+            if companion.done() && !autopilot.in_companion_mode() && settled {
                 break;
             }
         }
@@ -278,6 +444,12 @@ pub fn run_world(
         delay_series,
         simulated_s: now,
         setpoints_sent: companion.session().sent_setpoints(),
+        min_commanded_true_distance_m: min_commanded_true,
+        plausibility_peak: runner.controller().plausibility_peak(),
+        implausible: runner.controller().implausible(),
+        foreign: companion.session().foreign(),
+        release: companion.session().release_status(),
+        release_latency_s,
     })
 }
 
@@ -342,6 +514,130 @@ mod tests {
             // nothing was flown after the takeover: the mock counted no setpoint applied after it
             let last_row = r.log.last().expect("rows");
             assert!(last_row.time_s < 8.0, "logged until {}", last_row.time_s);
+        }
+    }
+
+    fn hold_at(distance_m: f64, secs: f64) -> Mission {
+        let text = format!(
+            "name = \"hold\"\n[[segment]]\nkind = \"hold\"\ndistance_m = {distance_m}\nduration_s = {secs}\n"
+        );
+        Mission::parse(&text, "hold").expect("mission")
+    }
+
+    /// The issue's forged ramp: a peer at 200 Hz starting at the true 0.30 m, creeping 1 cm/s.
+    fn forged_ramp(sender: (u8, u8)) -> ExtraFaults {
+        ExtraFaults {
+            forgers: vec![Forger {
+                sender,
+                start_s: 6.0,
+                rate_hz: 200.0,
+                creep_m_s: 0.01,
+                optical: true,
+            }],
+            ..ExtraFaults::default()
+        }
+    }
+
+    fn ramp_config(flavour: Flavour, controller: ControllerConfig) -> WorldConfig {
+        WorldConfig {
+            mission: hold_at(0.3, 20.0),
+            controller,
+            ..config(flavour, ControlLaw::Tracking)
+        }
+    }
+
+    #[test]
+    fn an_outside_peer_creeping_at_200_hz_is_counted_and_never_moves_the_vehicle() {
+        for flavour in [Flavour::ArduPilot, Flavour::Px4] {
+            let cfg = ramp_config(flavour, ControllerConfig::default());
+            let r = run_world_with(&cfg, &forged_ramp((42, 158)), None, |_| {}).expect("run");
+            assert_eq!(r.runner_state, RunnerState::Finished, "{flavour}");
+            assert!(r.foreign.ranges > 3000, "{flavour}: {:?}", r.foreign);
+            assert_eq!(r.implausible, None, "{flavour}: the real sensor stays plausible");
+            // held 0.30 m as if the forger did not exist (the issue saw 0.01 m)
+            assert!(r.min_true_distance_m > 0.285, "{flavour}: {}", r.min_true_distance_m);
+        }
+    }
+
+    #[test]
+    fn a_forger_spoofing_the_sensor_is_caught_by_the_vehicle_s_own_motion_and_held() {
+        for flavour in [Flavour::ArduPilot, Flavour::Px4] {
+            let cfg = ramp_config(flavour, ControllerConfig::default());
+            let spoofed = forged_ramp((SYSTEM_ID, RANGEFINDER_COMPONENT_ID));
+            let r = run_world_with(&cfg, &spoofed, None, |_| {}).expect("run");
+            let verdict = r.implausible.expect("the creep is declared implausible");
+            assert!(
+                verdict.at_s - 6.0 <= 1.0,
+                "{flavour}: caught after {:.2} s",
+                verdict.at_s - 6.0
+            );
+            assert_eq!(
+                r.count_events(|e| matches!(e, ControlEvent::SensorImplausible { .. })),
+                1,
+                "{flavour}"
+            );
+            let min = ControllerConfig::default().min_distance_m;
+            assert!(r.min_true_distance_m > min, "{flavour}: {}", r.min_true_distance_m);
+            assert!(r.min_commanded_true_distance_m > min, "{flavour}");
+            // it held: a centimetre of creep at most reached the vehicle
+            assert!(r.min_true_distance_m > 0.28, "{flavour}: {}", r.min_true_distance_m);
+            assert!(r.log.iter().any(|row| row.mode == "hold:sensor-implausible"));
+            // and the mission still ends with the hand-back
+            assert_eq!(r.runner_state, RunnerState::Finished, "{flavour}");
+        }
+        // the same forger with the test switched off (bound far away) walks the vehicle in:
+        // the check above is what stops it
+        let off = ControllerConfig {
+            plausibility_sigma: 100.0,
+            plausibility_floor_m: 1.0,
+            ..Default::default()
+        };
+        let cfg = ramp_config(Flavour::ArduPilot, off);
+        let spoofed = forged_ramp((SYSTEM_ID, RANGEFINDER_COMPONENT_ID));
+        let r = run_world_with(&cfg, &spoofed, None, |_| {}).expect("run");
+        assert!(r.min_true_distance_m < 0.25, "without the check: {}", r.min_true_distance_m);
+    }
+
+    #[test]
+    fn an_impostor_autopilot_heartbeating_first_is_ignored() {
+        for flavour in [Flavour::ArduPilot, Flavour::Px4] {
+            let extra = ExtraFaults { impostor_autopilot: true, ..ExtraFaults::default() };
+            let r = run_world_with(&config(flavour, ControlLaw::Tracking), &extra, None, |_| {})
+                .expect("run");
+            assert_eq!(r.runner_state, RunnerState::Finished, "{flavour}");
+            assert!(r.foreign.autopilots >= 10, "{flavour}: {:?}", r.foreign);
+            assert_eq!(r.counters.wrong_target, 0, "{flavour}: every setpoint went to sysid 1");
+        }
+    }
+
+    #[test]
+    fn on_request_streams_are_requested_and_the_mission_flies_the_same_way() {
+        for flavour in [Flavour::ArduPilot, Flavour::Px4] {
+            let extra = ExtraFaults { streams_on_request: true, ..ExtraFaults::default() };
+            let r = run_world_with(&config(flavour, ControlLaw::Tracking), &extra, None, |_| {})
+                .expect("run");
+            assert_eq!(r.runner_state, RunnerState::Finished, "{flavour}");
+            let sq = r.metrics.square.expect("square");
+            assert!(sq.ss_error_mm < 3.0, "{flavour}: {sq:?}");
+        }
+    }
+
+    #[test]
+    fn an_abort_hands_back_within_a_second_and_stops_the_setpoints() {
+        for flavour in [Flavour::ArduPilot, Flavour::Px4] {
+            let extra = ExtraFaults { abort_s: Some(6.0), ..ExtraFaults::default() };
+            let r = run_world_with(&config(flavour, ControlLaw::Tracking), &extra, None, |_| {})
+                .expect("run");
+            let latency = r.release_latency_s.expect("mode changed");
+            assert!(latency <= 1.0, "{flavour}: hand-back after {latency} s");
+            assert!(
+                matches!(r.release, ReleaseStatus::Confirmed { after_s } if after_s <= 2.0),
+                "{flavour}: {:?}",
+                r.release
+            );
+            let hold = propsonar_autopilot::modes::hold_custom_mode(flavour);
+            assert_eq!(r.mode_changes.last().map(|m| m.1), Some(hold), "{flavour}");
+            assert!(r.log.last().expect("rows").time_s < 6.0);
         }
     }
 }

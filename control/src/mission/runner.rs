@@ -43,6 +43,7 @@ fn hold_name(reason: HoldReason) -> &'static str {
         HoldReason::EstimateStale => "hold:estimate-stale",
         HoldReason::PositionStale => "hold:position-stale",
         HoldReason::Priming => "priming",
+        HoldReason::SensorImplausible => "hold:sensor-implausible",
     }
 }
 
