@@ -2,8 +2,9 @@
 //! odometry position x says "the wall is at x + d"; a real wall does not move, so over a sliding
 //! window the implied wall's drift (least-squares slope x window, i.e. the integrated innovation
 //! Δd_measured + Δx_along_normal) must stay within what sensor and position noise explain. The
-//! sensor's noise is the one the wall filter assumes (reported variance, else the configured std):
-//! residuals would underestimate an honest sensor's slowly varying errors.
+//! sensor's noise is the larger of the one the wall filter assumes (reported variance, else the
+//! configured std) and the scatter of the window's own residuals: a jumpy honest sensor (the
+//! paper's peak-picking rule) widens its own bound, a clean forger does not.
 //!
 //! Not for outliers (the wall filter's gate takes those); this catches the slow creep a gate lets
 //! through, e.g. a forged sensor that walks the vehicle into the wall at 1 cm/s.
@@ -109,8 +110,8 @@ impl PlausibilityMonitor {
     }
 
     /// Least-squares slope of the window x its length, and the bound: sigma standard deviations of
-    /// that drift (the samples' mean variance; the position estimate's noise at both ends), never
-    /// below the floor.
+    /// that drift (per-sample noise: the larger of the samples' mean variance and the residuals';
+    /// the position estimate's noise at both ends), never below the floor.
     fn drift_and_bound(&self) -> (f64, f64) {
         let n = self.samples.len() as f64;
         let t0 = self.samples[0].0;
@@ -128,12 +129,19 @@ impl PlausibilityMonitor {
         if sxx <= 0.0 {
             return (0.0, f64::INFINITY);
         }
+        let slope = sxw / sxx;
+        let residual_ss: f64 = self
+            .samples
+            .iter()
+            .map(|&(t, w, _)| (w - w_mean - slope * (t - t0 - t_mean)).powi(2))
+            .sum();
+        let residual_var = residual_ss / (n - 2.0).max(1.0);
         let w = self.params.window_s;
-        let drift_var = w * w * variance_m2 / sxx;
+        let drift_var = w * w * variance_m2.max(residual_var) / sxx;
         let position_var = 2.0 * self.params.position_noise_m.powi(2);
         let bound =
             (self.params.sigma * (drift_var + position_var).sqrt()).max(self.params.floor_m);
-        (sxw / sxx * w, bound)
+        (slope * w, bound)
     }
 }
 

@@ -21,6 +21,10 @@ const MAX_EXTRAPOLATION_S: f64 = 0.2;
 const MAX_TICK_S: f64 = 0.2;
 /// Events kept for polling before the oldest are dropped (they are logged either way).
 const MAX_QUEUED_EVENTS: usize = 4096;
+/// Estimates are offered to the plausibility test only while LOCAL_POSITION_NED is this fresh (s):
+/// three missed messages at 20 Hz. With stale odometry (a link drop) the implied wall drifts with
+/// the vehicle's unseen motion, which says nothing about the sensor.
+const PLAUSIBILITY_MAX_ODOMETRY_AGE_S: f64 = 0.15;
 /// Smallest measurement std the wall filter will believe (m): 1 mm, the DISTANCE_SENSOR cm field's
 /// resolution is coarser than this anyway.
 const MIN_MEASUREMENT_STD_M: f64 = 0.001;
@@ -298,7 +302,12 @@ impl WallHoldController {
                         self.reference_m = None;
                     }
                     // a reacquired wall is offered too: a jump is a drift as well
-                    self.check_plausibility(now_s, wall_measured_m, variance_m2);
+                    let fresh = self
+                        .position
+                        .is_some_and(|p| now_s - p.at_s <= PLAUSIBILITY_MAX_ODOMETRY_AGE_S);
+                    if fresh {
+                        self.check_plausibility(now_s, wall_measured_m, variance_m2);
+                    }
                 }
             }
         }
@@ -485,17 +494,28 @@ impl WallHoldController {
         }
     }
 
-    /// The wall coordinate the safety layer trusts: the nearer of the filtered wall and the last
-    /// accepted raw measurement.
+    /// The wall coordinate the safety layer trusts: the nearer of the gated wall filter and the
+    /// last accepted raw measurement, for both laws (the paper law flies on raw estimates, but a
+    /// confident outlier must not move its minimum-distance limit beyond the gated wall).
     fn safe_wall_m(&self, now_s: f64) -> Option<f64> {
-        let raw = self.accepted.and_then(|a| a.forward_m.map(|f| f + a.distance_m));
-        let filtered = match self.config.law {
-            ControlLaw::Tracking => self.wall.wall_m(now_s).map(|(w, _)| w),
-            ControlLaw::Paper => None,
-        };
-        match (raw, filtered) {
+        let raw = self.raw_wall_m();
+        match (raw, self.wall.wall_m(now_s).map(|(w, _)| w)) {
             (Some(a), Some(b)) => Some(a.min(b)),
             (a, b) => a.or(b),
+        }
+    }
+
+    /// The last accepted raw measurement as a wall coordinate.
+    fn raw_wall_m(&self) -> Option<f64> {
+        self.accepted.and_then(|a| a.forward_m.map(|f| f + a.distance_m))
+    }
+
+    /// The wall the setpoint's commanded distance is reported against: the one the law flies on
+    /// (tracking: the nearer of filter and raw; paper: the raw estimate).
+    fn reported_wall_m(&self, now_s: f64) -> Option<f64> {
+        match self.config.law {
+            ControlLaw::Tracking => self.safe_wall_m(now_s),
+            ControlLaw::Paper => self.raw_wall_m(),
         }
     }
 
@@ -544,7 +564,7 @@ impl WallHoldController {
         } else {
             self.clamped_step = false;
         }
-        let commanded_distance_m = wall_m.map(|w| w - command_m);
+        let commanded_distance_m = self.reported_wall_m(now_s).map(|w| w - command_m);
         let kind = match self.config.output {
             OutputKind::Position => {
                 let target_ned_m = axis.point(command_m);

@@ -123,6 +123,7 @@ pub struct App<'e> {
     persist_pending: Option<usize>,
     persist_failures: u32,
     reboot_requested: bool,
+    refused_senders: u32,
     dma_overruns: u32,
     cpu_load_permille: u16,
     now_ms: u32,
@@ -201,6 +202,7 @@ impl<'e> App<'e> {
             persist_pending: None,
             persist_failures: 0,
             reboot_requested: false,
+            refused_senders: 0,
             dma_overruns: 0,
             cpu_load_permille: 0,
             now_ms: 0,
@@ -527,9 +529,28 @@ impl<'e> App<'e> {
                 }
             }
             InMessage::PARAM_REQUEST_READ(m) => self.on_param_read(m),
-            InMessage::PARAM_SET(m) => self.on_param_set(m),
+            InMessage::PARAM_SET(m) => {
+                if self.allowed(sender) {
+                    self.on_param_set(m);
+                }
+            }
             InMessage::COMMAND_LONG(m) => self.on_command(sender, m),
         }
+    }
+
+    /// Senders that may change the sensor (PSN_SYSID's system and PSN_CMD_SYSID); others are
+    /// counted and answered with nothing (PARAM_SET) or DENIED (commands).
+    fn allowed(&mut self, sender: (u8, u8)) -> bool {
+        let ok = self.params.command_allowed_from(sender.0);
+        if !ok {
+            self.refused_senders = self.refused_senders.wrapping_add(1);
+        }
+        ok
+    }
+
+    /// PARAM_SET and commands refused because of their sender, since boot.
+    pub fn refused_senders(&self) -> u32 {
+        self.refused_senders
     }
 
     fn on_param_read(&mut self, m: &PARAM_REQUEST_READ_DATA) {
@@ -607,6 +628,11 @@ impl<'e> App<'e> {
             Err(CommandRefusal::NotForUs) => return,
             Err(CommandRefusal::Unsupported) => MavResult::MAV_RESULT_UNSUPPORTED,
             Err(CommandRefusal::BadParams) => MavResult::MAV_RESULT_DENIED,
+            Ok(SensorCommand::Reboot | SensorCommand::CalibrateFreeField)
+                if !self.allowed(from) =>
+            {
+                MavResult::MAV_RESULT_DENIED
+            }
             Ok(SensorCommand::Reboot) => {
                 self.reboot_requested = true;
                 MavResult::MAV_RESULT_ACCEPTED

@@ -84,6 +84,7 @@ pub mod idx {
     pub const DS_RATE_HZ: usize = index(&table::DS_RATE_HZ);
     pub const DS_LEN: usize = index(&table::DS_LEN);
     pub const CAL_STATE: usize = index(&table::CAL_STATE);
+    pub const CMD_SYSID: usize = index(&table::CMD_SYSID);
     /// PSN_PRP1_X; propeller n axis a is at PROP_FIRST + 3 (n - 1) + a.
     pub const PROP_FIRST: usize = index(&table::PROP_POSITIONS[0][0]);
 }
@@ -202,6 +203,13 @@ impl Params {
 
     pub fn sysid(&self) -> u8 {
         self.int(idx::SYSID) as u8
+    }
+
+    /// Whether a sender of system `system_id` may change parameters, reboot or calibrate: the
+    /// vehicle's own system (autopilot, companion) and PSN_CMD_SYSID (default 255, the GCS).
+    pub fn command_allowed_from(&self, system_id: u8) -> bool {
+        let extra = self.get(idx::CMD_SYSID) as u8;
+        system_id == self.sysid() || (extra != 0 && system_id == extra)
     }
 
     pub fn compid(&self) -> u8 {

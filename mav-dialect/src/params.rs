@@ -224,6 +224,10 @@ pub const DS_RATE_HZ: ParamDef = real("PSN_DS_RATE", 5.0, 0.5, 50.0, "Hz", "Dela
 /// Elements per delay series (lags between PSN_MIN_DIST and PSN_MAX_DIST, max-pooled). 128 = one
 /// message per series.
 pub const DS_LEN: ParamDef = int("PSN_DS_LEN", 128.0, 8.0, 4096.0, "", "Delay series elements");
+/// The one system id besides the vehicle's (PSN_SYSID: autopilot, companion) allowed to change
+/// parameters, reboot or calibrate the sensor; default 255, the ground station's. 0: none.
+pub const CMD_SYSID: ParamDef =
+    int("PSN_CMD_SYSID", 255.0, 0.0, 255.0, "", "Extra sysid allowed to set/reboot/calibrate");
 /// Free-field calibration state (read-only): 0 none, 1 running, 2 done, 3 failed.
 pub const CAL_STATE: ParamDef = ParamDef {
     read_only: true,
@@ -251,7 +255,7 @@ pub const PROP_POSITIONS: [[ParamDef; 3]; 8] = {
 };
 
 /// Every parameter, in PARAM_VALUE.param_index order (param_count = ALL.len()).
-pub const ALL: [ParamDef; 49] = {
+pub const ALL: [ParamDef; 50] = {
     let head = [
         METHOD,
         EXTRACT,
@@ -278,8 +282,9 @@ pub const ALL: [ParamDef; 49] = {
         DS_RATE_HZ,
         DS_LEN,
         CAL_STATE,
+        CMD_SYSID,
     ];
-    let mut all = [METHOD; 49];
+    let mut all = [METHOD; 50];
     let mut i = 0;
     while i < head.len() {
         all[i] = head[i];

@@ -2,6 +2,7 @@
 //! acoustic sensor and optical rangefinder, and the virtual-clock world that runs them in-process.
 
 pub mod acoustic_sensor;
+pub mod campaign;
 pub mod mock_autopilot;
 pub mod nodes;
 pub mod rangefinder;

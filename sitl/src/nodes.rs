@@ -1,5 +1,6 @@
 //! The SITL components as router peers: the mock autopilot with its vehicle and sensors
-//! (`SitlNode`), and the sensor alone following a real autopilot (`SensorOnlyNode`).
+//! (`SitlNode`), and the sensor alone following a real autopilot (`SensorOnlyNode`), which asks
+//! that autopilot for its position and attitude and says so when they do not come.
 
 use propsonar_dialect::propsonar::MavMessage;
 use propsonar_dialect::MavHeader;
@@ -8,7 +9,12 @@ use super::mock_autopilot::MockAutopilot;
 use super::sensor::WallSensor;
 use super::world::{ACOUSTIC_COMPONENT_ID, RANGEFINDER_COMPONENT_ID};
 use propsonar_autopilot::modes::Flavour;
+use propsonar_autopilot::session::STREAM_RATE_HZ;
+use propsonar_autopilot::streams::{StreamRequester, ATTITUDE_ID, LOCAL_POSITION_NED_ID};
 use propsonar_router::node::Component;
+
+/// Warn when no autopilot HEARTBEAT arrived this long after start, and again this often (s).
+const NO_AUTOPILOT_WARN_S: f64 = 3.0;
 
 /// Wall readings are invalid beyond this heading error from the wall normal (rad): the sensor's
 /// beam no longer meets the wall near the normal (60 degrees).
@@ -108,7 +114,11 @@ impl Component for SitlNode {
 pub struct SensorOnlyNode {
     pub sensors: Vec<SensorSlot>,
     pub wall_north_m: f64,
+    /// Follow only this system id's autopilot (None: the first autopilot heard).
+    follow_system_id: Option<u8>,
     autopilot: Option<(u8, u8)>,
+    streams: StreamRequester,
+    next_warn_s: f64,
     north_m: Option<(f64, f64)>,
     yaw_rad: f64,
     speed_m_s: f64,
@@ -120,12 +130,31 @@ impl SensorOnlyNode {
         SensorOnlyNode {
             sensors,
             wall_north_m,
+            follow_system_id: None,
             autopilot: None,
+            streams: StreamRequester::position_and_attitude(STREAM_RATE_HZ, "sensor-only"),
+            next_warn_s: NO_AUTOPILOT_WARN_S,
             north_m: None,
             yaw_rad: 0.0,
             speed_m_s: 0.0,
             outbox: Vec::new(),
         }
+    }
+
+    /// Follows only the autopilot of system `system_id`.
+    pub fn following(mut self, system_id: u8) -> Self {
+        self.follow_system_id = Some(system_id);
+        self
+    }
+
+    /// The autopilot followed, once its HEARTBEAT was heard.
+    pub fn autopilot(&self) -> Option<(u8, u8)> {
+        self.autopilot
+    }
+
+    /// The sender id for our own requests: the vehicle's sysid and the first sensor's compid.
+    fn own_id(&self, system_id: u8) -> (u8, u8) {
+        (system_id, self.sensors.first().map_or(ACOUSTIC_COMPONENT_ID, |s| s.component_id))
     }
 
     /// Distance along the heading from `north` to the wall plane, when the wall is in view.
@@ -143,19 +172,30 @@ impl Component for SensorOnlyNode {
     fn handle_message(&mut self, now_s: f64, header: &MavHeader, message: &MavMessage) {
         let Ok(sys) = u8::try_from(header.system_id) else { return };
         match message {
-            MavMessage::HEARTBEAT(hb) if Flavour::from_autopilot(hb.autopilot).is_some() => {
-                if self.autopilot.is_none() {
-                    tracing::info!(system_id = sys, "sensor-only: following this autopilot");
+            MavMessage::HEARTBEAT(hb) => {
+                let Some(flavour) = Flavour::from_autopilot(hb.autopilot) else { return };
+                if self.autopilot.is_none() && self.follow_system_id.is_none_or(|s| s == sys) {
+                    tracing::info!(
+                        system_id = sys,
+                        component_id = header.component_id,
+                        autopilot = %flavour,
+                        "sensor-only: following this autopilot"
+                    );
+                    self.autopilot = Some((sys, header.component_id));
                 }
-                self.autopilot.get_or_insert((sys, header.component_id));
+                if self.autopilot == Some((sys, header.component_id)) {
+                    self.streams.set_target(sys, header.component_id, flavour);
+                }
             }
             MavMessage::LOCAL_POSITION_NED(p)
                 if self.autopilot == Some((sys, header.component_id)) =>
             {
+                self.streams.saw(now_s, LOCAL_POSITION_NED_ID);
                 self.north_m = Some((now_s, f64::from(p.x)));
                 self.speed_m_s = f64::from(p.vx.hypot(p.vy));
             }
             MavMessage::ATTITUDE(a) if self.autopilot == Some((sys, header.component_id)) => {
+                self.streams.saw(now_s, ATTITUDE_ID);
                 self.yaw_rad = f64::from(a.yaw);
             }
             _ => {}
@@ -163,6 +203,18 @@ impl Component for SensorOnlyNode {
     }
 
     fn tick(&mut self, now_s: f64) {
+        if let Some((sys, _)) = self.autopilot {
+            let id = self.own_id(sys);
+            let outbox = &mut self.outbox;
+            self.streams.poll(now_s, |m| outbox.push((id, m)));
+        } else if now_s >= self.next_warn_s {
+            self.next_warn_s = now_s + 10.0;
+            tracing::warn!(
+                follow_system_id = ?self.follow_system_id,
+                "sensor-only: no autopilot HEARTBEAT after {now_s:.0} s: nothing to follow, sending nothing"
+            );
+        }
+        // without a position there is no wall distance; the requester warns when it does not come
         let (Some((sys, _)), Some((_, north))) = (self.autopilot, self.north_m) else { return };
         let d = Self::distance_along_heading_m(self.wall_north_m, north, self.yaw_rad);
         for slot in &mut self.sensors {
@@ -201,5 +253,49 @@ mod tests {
             None,
             "behind the wall"
         );
+    }
+
+    #[test]
+    fn sensor_only_asks_the_followed_autopilot_for_position_and_sends_once_it_comes() {
+        use crate::sensor::RangefinderSensor;
+        use propsonar_dialect::propsonar::{
+            MavAutopilot, MavCmd, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
+            LOCAL_POSITION_NED_DATA,
+        };
+        let slots =
+            vec![SensorSlot::new(Box::new(RangefinderSensor::new(1)), RANGEFINDER_COMPONENT_ID)];
+        let mut node = SensorOnlyNode::new(slots, 3.0).following(1);
+        let hb = |autopilot| {
+            MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+                custom_mode: 0,
+                mavtype: MavType::MAV_TYPE_QUADROTOR,
+                autopilot,
+                base_mode: MavModeFlag::empty(),
+                system_status: MavState::MAV_STATE_STANDBY,
+                mavlink_version: 3,
+            })
+        };
+        let from = |s, c| MavHeader { system_id: s, component_id: c, sequence: 0 };
+        // another vehicle's autopilot is not followed
+        node.handle_message(0.0, &from(2, 1), &hb(MavAutopilot::MAV_AUTOPILOT_PX4));
+        assert_eq!(node.autopilot(), None);
+        node.handle_message(0.0, &from(1, 1), &hb(MavAutopilot::MAV_AUTOPILOT_PX4));
+        assert_eq!(node.autopilot(), Some((1, 1)));
+        node.tick(0.01);
+        let sent: Vec<_> = std::iter::from_fn(|| node.poll_transmit()).collect();
+        assert!(sent.iter().any(|(id, m)| *id == (1, RANGEFINDER_COMPONENT_ID)
+            && matches!(m, MavMessage::COMMAND_LONG(c) if c.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL && c.target_system == 1 && c.param1 == 32.0)));
+        assert!(
+            sent.iter().all(|(_, m)| !matches!(m, MavMessage::DISTANCE_SENSOR(_))),
+            "no position yet"
+        );
+        let pos = MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+            x: 2.7,
+            ..Default::default()
+        });
+        node.handle_message(0.05, &from(1, 1), &pos);
+        node.tick(0.1);
+        let sent: Vec<_> = std::iter::from_fn(|| node.poll_transmit()).collect();
+        assert!(sent.iter().any(|(_, m)| matches!(m, MavMessage::DISTANCE_SENSOR(_))), "{sent:?}");
     }
 }

@@ -18,6 +18,12 @@ use propsonar_sitl::world::{ACOUSTIC_COMPONENT_ID, RANGEFINDER_COMPONENT_ID};
 
 /// Simulation tick (s): 5 ms keeps sensor frames (46 ms) and streams (50 ms) on time.
 const TICK: Duration = Duration::from_millis(5);
+/// Longest `--duration` (s): 30 days.
+const MAX_DURATION_S: f64 = 30.0 * 86_400.0;
+/// Farthest wall from the local origin (m).
+const MAX_WALL_NORTH_M: f64 = 10_000.0;
+/// Farthest start from the wall (m): the sensors' useful range ends well before.
+const MAX_START_DISTANCE_M: f64 = 5.0;
 
 /// Which acoustic method the simulated sensor runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -52,8 +58,8 @@ pub struct Args {
     /// Also send the optical rangefinder's DISTANCE_SENSOR (type LASER).
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     pub rangefinder: bool,
-    /// System id of the mock autopilot.
-    #[arg(long, default_value_t = 1)]
+    /// System id of the mock autopilot (with --sensor-only: of the autopilot to follow), 1..=255.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..))]
     pub sysid: u8,
     /// Noise seed.
     #[arg(long, default_value_t = 1)]
@@ -87,21 +93,27 @@ fn sensors(args: &Args) -> Result<Vec<SensorSlot>, CliError> {
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    if !(args.wall_north.is_finite()
-        && args.start_distance.is_finite()
-        && args.start_distance > 0.0)
-    {
-        return Err(CliError::input(
-            "--wall-north and --start-distance must be finite, --start-distance > 0",
-        ));
+    if !(args.wall_north.is_finite() && args.wall_north.abs() <= MAX_WALL_NORTH_M) {
+        return Err(CliError::input(format!(
+            "--wall-north {} must be within +-{MAX_WALL_NORTH_M} m",
+            args.wall_north
+        )));
     }
-    if args.duration.is_some_and(|d| !(d.is_finite() && d > 0.0)) {
-        return Err(CliError::input("--duration must be a positive number of seconds"));
+    if !(args.start_distance > 0.0 && args.start_distance <= MAX_START_DISTANCE_M) {
+        return Err(CliError::input(format!(
+            "--start-distance {} must be in (0, {MAX_START_DISTANCE_M}] m",
+            args.start_distance
+        )));
+    }
+    if args.duration.is_some_and(|d| !(d > 0.0 && d <= MAX_DURATION_S)) {
+        return Err(CliError::input(format!(
+            "--duration must be in (0, {MAX_DURATION_S}] s (30 days)"
+        )));
     }
     let specs = parse_links(&args.links)?;
     let slots = sensors(&args)?;
     let mut component: Box<dyn Component> = if args.sensor_only {
-        Box::new(SensorOnlyNode::new(slots, args.wall_north))
+        Box::new(SensorOnlyNode::new(slots, args.wall_north).following(args.sysid))
     } else {
         let north = args.wall_north - args.start_distance;
         let vehicle = Vehicle::new(
@@ -124,7 +136,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .map_err(|e| CliError::Runtime(e.into()))?;
     runtime.block_on(async {
         let (router, mut internal) = super::router_with_internal_link(specs, "sitl").await?;
-        tracing::info!(autopilot = %args.autopilot, sensor_only = args.sensor_only, "sitl running");
+        if args.sensor_only {
+            // the flavour is the followed autopilot's, logged when its HEARTBEAT arrives
+            tracing::info!(follow_system_id = args.sysid, "sitl running: sensor only");
+        } else {
+            tracing::info!(autopilot = %args.autopilot, "sitl running: mock autopilot and sensors");
+        }
         let end = drive(
             component.as_mut(),
             &mut internal,

@@ -44,25 +44,30 @@ fn cell(out: &mut String, v: Option<f64>) {
 pub fn write_csv<W: Write>(mut w: W, rows: &[LogRow]) -> std::io::Result<()> {
     writeln!(w, "{CSV_HEADER}")?;
     for r in rows {
-        let mut line = format!("{:.4},{:.5},", r.time_s, r.target_m);
-        cell(&mut line, r.estimate_m);
-        line.push(',');
-        if let Some(q) = r.quality {
-            line.push_str(&q.to_string());
-        }
-        line.push(',');
-        cell(&mut line, r.truth_m);
-        line.push(',');
-        cell(&mut line, r.rangefinder_m);
-        line.push(',');
-        cell(&mut line, r.setpoint_forward);
-        line.push(',');
-        cell(&mut line, r.commanded_distance_m);
-        line.push(',');
-        line.push_str(&r.mode);
-        writeln!(w, "{line}")?;
+        write_row(&mut w, r)?;
     }
     Ok(())
+}
+
+/// Writes one row as a CSV line (for logs written as the mission runs).
+pub fn write_row<W: Write>(mut w: W, r: &LogRow) -> std::io::Result<()> {
+    let mut line = format!("{:.4},{:.5},", r.time_s, r.target_m);
+    cell(&mut line, r.estimate_m);
+    line.push(',');
+    if let Some(q) = r.quality {
+        line.push_str(&q.to_string());
+    }
+    line.push(',');
+    cell(&mut line, r.truth_m);
+    line.push(',');
+    cell(&mut line, r.rangefinder_m);
+    line.push(',');
+    cell(&mut line, r.setpoint_forward);
+    line.push(',');
+    cell(&mut line, r.commanded_distance_m);
+    line.push(',');
+    line.push_str(&r.mode);
+    writeln!(w, "{line}")
 }
 
 #[cfg(test)]

@@ -6,7 +6,7 @@ pub mod metrics;
 pub mod runner;
 pub mod segments;
 
-pub use log::{write_csv, LogRow, CSV_HEADER};
+pub use log::{write_csv, write_row, LogRow, CSV_HEADER};
 pub use metrics::{MissionMetrics, SineMetrics, SquareMetrics};
 pub use runner::{MissionRunner, RunnerState};
 pub use segments::{Mission, MissionError, Segment};

@@ -23,8 +23,17 @@ use crate::Target;
 /// Largest sensible wall distance in a mission (m): the acoustic sensor's useful range ends well
 /// before this (paper: beam works to about 0.5-0.7 m).
 const MAX_MISSION_DISTANCE_M: f64 = 5.0;
-/// Longest mission (s): a day, to catch unit mistakes (ms for s).
-const MAX_MISSION_S: f64 = 86_400.0;
+/// Longest mission, all segments together (s): an hour, far beyond a battery, and what bounds the
+/// log (72 000 rows at the 20 Hz control rate) and the metrics' work.
+pub const MAX_MISSION_S: f64 = 3600.0;
+/// Shortest segment or square level (s): one control tick at 20 Hz.
+pub const MIN_SEGMENT_S: f64 = 0.05;
+/// Most segments in a mission.
+pub const MAX_SEGMENTS: usize = 1000;
+/// Most square-wave levels in a mission (each is a step window for the metrics).
+pub const MAX_LEVELS: u64 = 10_000;
+/// Longest mission name (characters).
+const MAX_NAME_CHARS: usize = 200;
 
 /// Which level a square wave starts at.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -69,6 +78,8 @@ pub enum MissionError {
     Invalid { name: String, index: usize, message: String },
     #[error("mission {name:?} has no segments")]
     Empty { name: String },
+    #[error("mission {name:?}: {message}")]
+    TooLarge { name: String, message: String },
 }
 
 /// A mission: named segments run back to back from t = 0.
@@ -148,19 +159,35 @@ impl Segment {
     }
 
     fn check(&self) -> Result<(), String> {
+        let positive = |what: &str, x: f64, min: f64| {
+            if x.is_finite() && x >= min && x <= MAX_MISSION_S {
+                Ok(())
+            } else {
+                Err(format!("{what} {x} s must be in [{min}, {MAX_MISSION_S}]"))
+            }
+        };
+        match *self {
+            Segment::Hold { duration_s, .. }
+            | Segment::Step { duration_s, .. }
+            | Segment::Ramp { duration_s, .. } => {
+                positive("duration_s", duration_s, MIN_SEGMENT_S)?
+            }
+            Segment::Square { half_period_s, half_periods, .. } => {
+                positive("half_period_s", half_period_s, MIN_SEGMENT_S)?;
+                if half_periods == 0 || u64::from(half_periods) > MAX_LEVELS {
+                    return Err(format!("half_periods {half_periods} must be in 1..={MAX_LEVELS}"));
+                }
+            }
+            Segment::Sine { period_s, cycles, .. } => {
+                positive("period_s", period_s, 2.0 * MIN_SEGMENT_S)?;
+                if !(cycles.is_finite() && cycles > 0.0) {
+                    return Err(format!("cycles {cycles} must be > 0"));
+                }
+            }
+        }
         let d = self.duration_s();
         if !(d.is_finite() && d > 0.0 && d <= MAX_MISSION_S) {
             return Err(format!("duration {d} s must be in (0, {MAX_MISSION_S}]"));
-        }
-        if let Segment::Square { half_period_s, .. } = *self {
-            if !(half_period_s.is_finite() && half_period_s > 0.0) {
-                return Err("half_period_s must be > 0".into());
-            }
-        }
-        if let Segment::Sine { period_s, .. } = *self {
-            if !(period_s.is_finite() && period_s > 0.0) {
-                return Err("period_s must be > 0".into());
-            }
         }
         for x in self.distances() {
             if !(x.is_finite() && x > 0.0 && x <= MAX_MISSION_DISTANCE_M) {
@@ -195,6 +222,16 @@ impl Mission {
         if self.segments.is_empty() {
             return Err(MissionError::Empty { name: self.name.clone() });
         }
+        let whole = |message: String| MissionError::TooLarge {
+            name: self.name.chars().take(MAX_NAME_CHARS).collect(),
+            message,
+        };
+        if self.name.chars().count() > MAX_NAME_CHARS {
+            return Err(whole(format!("name longer than {MAX_NAME_CHARS} characters")));
+        }
+        if self.segments.len() > MAX_SEGMENTS {
+            return Err(whole(format!("{} segments, at most {MAX_SEGMENTS}", self.segments.len())));
+        }
         for (index, s) in self.segments.iter().enumerate() {
             s.check().map_err(|message| MissionError::Invalid {
                 name: self.name.clone(),
@@ -204,12 +241,25 @@ impl Mission {
         }
         if let Some(d) = self.initial_distance_m {
             if !(d.is_finite() && d > 0.0 && d <= MAX_MISSION_DISTANCE_M) {
-                return Err(MissionError::Invalid {
-                    name: self.name.clone(),
-                    index: 0,
-                    message: format!("initial_distance_m {d} out of range"),
-                });
+                return Err(whole(format!(
+                    "initial_distance_m {d} must be in (0, {MAX_MISSION_DISTANCE_M}] m"
+                )));
             }
+        }
+        let total_s = self.duration_s();
+        if !(total_s <= MAX_MISSION_S) {
+            return Err(whole(format!("total duration {total_s} s is over {MAX_MISSION_S} s")));
+        }
+        let levels: u64 = self
+            .segments
+            .iter()
+            .map(|s| match s {
+                Segment::Square { half_periods, .. } => u64::from(*half_periods),
+                _ => 1,
+            })
+            .sum();
+        if levels > MAX_LEVELS {
+            return Err(whole(format!("{levels} levels in all, at most {MAX_LEVELS}")));
         }
         Ok(())
     }
@@ -409,5 +459,24 @@ cycles = 0.5
             .expect_err("unknown kind");
         assert!(e.to_string().contains("x.toml"), "{e}");
         assert!(matches!(Mission::parse("name = \"e\"", "e"), Err(MissionError::Empty { .. })));
+    }
+
+    #[test]
+    fn the_issue_s_billion_nanosecond_levels_and_other_huge_missions_are_refused() {
+        let square = |half_period: &str, levels: &str| {
+            format!("name = \"q\"\n[[segment]]\nkind = \"square\"\nlow_m = 0.12\nhigh_m = 0.2\nhalf_period_s = {half_period}\nhalf_periods = {levels}\n")
+        };
+        for (hp, n) in [("1e-9", "1000000000"), ("1e-9", "1"), ("0.5", "1000000"), ("3600", "2")] {
+            let e = Mission::parse(&square(hp, n), "q.toml").expect_err("refused");
+            assert!(e.to_string().contains("segment 0"), "{e}");
+        }
+        assert!(Mission::parse(&square("0.5", "100"), "ok").is_ok());
+        // many segments that are each fine but too long together
+        let mut text = String::from("name = \"long\"\n");
+        for _ in 0..2 {
+            text.push_str("[[segment]]\nkind = \"hold\"\ndistance_m = 0.2\nduration_s = 2000\n");
+        }
+        let e = Mission::parse(&text, "long").expect_err("over an hour");
+        assert!(e.to_string().contains("total duration"), "{e}");
     }
 }

@@ -8,4 +8,5 @@ mod audio_and_led;
 mod commands;
 mod params;
 mod robustness;
+mod senders;
 mod streams;

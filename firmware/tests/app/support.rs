@@ -220,6 +220,16 @@ impl Bench {
         self.receive(port, &bytes);
     }
 
+    /// Encodes `msg` as `sender` (system id, component id) and delivers it on `port`.
+    pub fn send_from(&mut self, port: Port, sender: (u8, u8), msg: &MavMessage) {
+        let mut buf = [0u8; MAX_FRAME_LEN];
+        let bytes = FrameWriter::new(sender.0, sender.1)
+            .write(msg, &mut buf)
+            .expect("test messages encode")
+            .to_vec();
+        self.receive(port, &bytes);
+    }
+
     pub fn encode(&mut self, msg: &MavMessage) -> Vec<u8> {
         let mut buf = [0u8; MAX_FRAME_LEN];
         self.gcs.write(msg, &mut buf).expect("test messages encode").to_vec()
