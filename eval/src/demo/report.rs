@@ -561,6 +561,12 @@ mod tests {
                         delay_series: Vec::new(),
                         simulated_s: 100.0,
                         setpoints_sent: 10,
+                        min_commanded_true_distance_m: 0.1 + 0.001 * k,
+                        plausibility_peak: (0.0, 0.0),
+                        implausible: None,
+                        foreign: Default::default(),
+                        release: propsonar_autopilot::session::ReleaseStatus::NotRequested,
+                        release_latency_s: None,
                     })
                 };
                 DemoOutcome { job, result, wall_clock_s: 1.0 + k }
