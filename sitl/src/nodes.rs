@@ -2,11 +2,13 @@
 //! (`SitlNode`), and the sensor alone following a real autopilot (`SensorOnlyNode`), which asks
 //! that autopilot for its position and attitude and says so when they do not come.
 
-use propsonar_dialect::propsonar::MavMessage;
+use propsonar_dialect::propsonar::{MavCmd, MavMessage, COMMAND_LONG_DATA, SIM_STATE_DATA};
 use propsonar_dialect::MavHeader;
+use propsonar_dialect::MessageData;
 
 use super::mock_autopilot::MockAutopilot;
 use super::sensor::WallSensor;
+use super::true_state::{TrueFix, TrueState, TruthSource};
 use super::world::{ACOUSTIC_COMPONENT_ID, RANGEFINDER_COMPONENT_ID};
 use propsonar_autopilot::modes::Flavour;
 use propsonar_autopilot::session::STREAM_RATE_HZ;
@@ -122,8 +124,22 @@ pub struct SensorOnlyNode {
     north_m: Option<(f64, f64)>,
     yaw_rad: f64,
     speed_m_s: f64,
+    /// The simulator's true state, when the autopilot publishes it (SIM_STATE, HIL_STATE_QUATERNION).
+    truth: TrueState,
+    flavour: Option<Flavour>,
+    next_truth_request_s: f64,
+    truth_requests: u32,
+    warned_estimate: bool,
     outbox: Vec<((u8, u8), MavMessage)>,
 }
+
+/// Ask ArduPilot for SIM_STATE this often until it arrives (s), this many times at most.
+const TRUTH_REQUEST_PERIOD_S: f64 = 2.0;
+const MAX_TRUTH_REQUESTS: u32 = 10;
+/// SIM_STATE rate asked for (Hz): the sensor's frame rate is 10-20 Hz.
+const TRUTH_RATE_HZ: f64 = 50.0;
+/// Without a true state after this long, say that the wall follows the estimate (s).
+const TRUTH_WARN_AFTER_S: f64 = 5.0;
 
 impl SensorOnlyNode {
     pub fn new(sensors: Vec<SensorSlot>, wall_north_m: f64) -> Self {
@@ -137,8 +153,63 @@ impl SensorOnlyNode {
             north_m: None,
             yaw_rad: 0.0,
             speed_m_s: 0.0,
+            truth: TrueState::new(),
+            flavour: None,
+            next_truth_request_s: f64::NEG_INFINITY,
+            truth_requests: 0,
+            warned_estimate: false,
             outbox: Vec::new(),
         }
+    }
+
+    /// Where the vehicle is (north, m), its heading and speed: the simulator's truth where the
+    /// autopilot publishes it, else its LOCAL_POSITION_NED estimate (with a warning, once).
+    fn pose(&mut self, now_s: f64) -> Option<(f64, f64, f64)> {
+        match self.truth.position_ne_m(now_s) {
+            Some((ne, TruthSource::Simulator)) => {
+                let yaw = self.truth.yaw_rad().unwrap_or(self.yaw_rad);
+                Some((ne[0], yaw, self.truth.speed_m_s()))
+            }
+            _ => {
+                let (t0, north) = self.north_m?;
+                if !self.warned_estimate && now_s - t0 >= 0.0 && now_s >= TRUTH_WARN_AFTER_S {
+                    self.warned_estimate = true;
+                    tracing::warn!(
+                        "sensor-only: no true state from the simulator (SIM_STATE / \
+                         HIL_STATE_QUATERNION): the wall is placed from LOCAL_POSITION_NED, the \
+                         autopilot's estimate, and moves with its errors"
+                    );
+                }
+                Some((north, self.yaw_rad, self.speed_m_s))
+            }
+        }
+    }
+
+    /// Asks ArduPilot for SIM_STATE until it arrives (PX4 SIH sends HIL_STATE_QUATERNION on its
+    /// display link unasked).
+    fn request_truth(&mut self, now_s: f64, id: (u8, u8)) {
+        let (Some((sys, comp)), Some(Flavour::ArduPilot)) = (self.autopilot, self.flavour) else {
+            return;
+        };
+        if self.truth.yaw_rad().is_some()
+            || self.truth_requests >= MAX_TRUTH_REQUESTS
+            || now_s < self.next_truth_request_s
+        {
+            return;
+        }
+        self.truth_requests += 1;
+        self.next_truth_request_s = now_s + TRUTH_REQUEST_PERIOD_S;
+        self.outbox.push((
+            id,
+            MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                param1: SIM_STATE_DATA::ID as f32,
+                param2: (1e6 / TRUTH_RATE_HZ) as f32,
+                command: MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                target_system: sys,
+                target_component: comp,
+                ..Default::default()
+            }),
+        ));
     }
 
     /// Follows only the autopilot of system `system_id`.
@@ -185,18 +256,33 @@ impl Component for SensorOnlyNode {
                 }
                 if self.autopilot == Some((sys, header.component_id)) {
                     self.streams.set_target(sys, header.component_id, flavour);
+                    self.flavour = Some(flavour);
                 }
             }
             MavMessage::LOCAL_POSITION_NED(p)
                 if self.autopilot == Some((sys, header.component_id)) =>
             {
                 self.streams.saw(now_s, LOCAL_POSITION_NED_ID);
+                self.truth.handle_local_position(now_s, p);
                 self.north_m = Some((now_s, f64::from(p.x)));
                 self.speed_m_s = f64::from(p.vx.hypot(p.vy));
             }
             MavMessage::ATTITUDE(a) if self.autopilot == Some((sys, header.component_id)) => {
                 self.streams.saw(now_s, ATTITUDE_ID);
                 self.yaw_rad = f64::from(a.yaw);
+            }
+            // the simulator's truth comes from the autopilot's system (SIH: its display link)
+            MavMessage::SIM_STATE(m) if self.autopilot.is_some_and(|(s, _)| s == sys) => {
+                if let Some(fix) = TrueFix::from_sim_state(m) {
+                    self.truth.handle_fix(now_s, &fix);
+                }
+            }
+            MavMessage::HIL_STATE_QUATERNION(m)
+                if self.autopilot.is_some_and(|(s, _)| s == sys) =>
+            {
+                if let Some(fix) = TrueFix::from_hil_state(m) {
+                    self.truth.handle_fix(now_s, &fix);
+                }
             }
             _ => {}
         }
@@ -207,6 +293,7 @@ impl Component for SensorOnlyNode {
             let id = self.own_id(sys);
             let outbox = &mut self.outbox;
             self.streams.poll(now_s, |m| outbox.push((id, m)));
+            self.request_truth(now_s, id);
         } else if now_s >= self.next_warn_s {
             self.next_warn_s = now_s + 10.0;
             tracing::warn!(
@@ -215,11 +302,12 @@ impl Component for SensorOnlyNode {
             );
         }
         // without a position there is no wall distance; the requester warns when it does not come
-        let (Some((sys, _)), Some((_, north))) = (self.autopilot, self.north_m) else { return };
-        let d = Self::distance_along_heading_m(self.wall_north_m, north, self.yaw_rad);
+        let Some((sys, _)) = self.autopilot else { return };
+        let Some((north, yaw_rad, speed_m_s)) = self.pose(now_s) else { return };
+        let d = Self::distance_along_heading_m(self.wall_north_m, north, yaw_rad);
         for slot in &mut self.sensors {
             let mut msgs = Vec::new();
-            slot.poll(now_s, &|_| d, self.speed_m_s, &mut msgs);
+            slot.poll(now_s, &|_| d, speed_m_s, &mut msgs);
             // the vehicle's sysid, so QGroundControl shows the sensor (DESIGN.md)
             self.outbox.extend(msgs.into_iter().map(|m| ((sys, slot.component_id), m)));
         }
@@ -297,5 +385,62 @@ mod tests {
         node.tick(0.1);
         let sent: Vec<_> = std::iter::from_fn(|| node.poll_transmit()).collect();
         assert!(sent.iter().any(|(_, m)| matches!(m, MavMessage::DISTANCE_SENSOR(_))), "{sent:?}");
+    }
+
+    /// Against ArduPilot SITL: SIM_STATE is asked for, and once it arrives the wall distance comes
+    /// from the true position, not from LOCAL_POSITION_NED (which here wanders 0.4 m off after the
+    /// frames were aligned, as SIH's estimate can).
+    #[test]
+    fn sensor_only_uses_the_true_state_when_the_simulator_publishes_it() {
+        use crate::sensor::RangefinderSensor;
+        use propsonar_dialect::propsonar::{
+            MavAutopilot, MavModeFlag, MavState, MavType, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA,
+        };
+        let slots =
+            vec![SensorSlot::new(Box::new(RangefinderSensor::new(1)), RANGEFINDER_COMPONENT_ID)];
+        let mut node = SensorOnlyNode::new(slots, 3.0).following(1);
+        let from = MavHeader { system_id: 1, component_id: 1, sequence: 0 };
+        let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            custom_mode: 0,
+            mavtype: MavType::MAV_TYPE_QUADROTOR,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+            base_mode: MavModeFlag::empty(),
+            system_status: MavState::MAV_STATE_STANDBY,
+            mavlink_version: 3,
+        });
+        node.handle_message(0.0, &from, &hb);
+        node.tick(0.01);
+        let sent: Vec<_> = std::iter::from_fn(|| node.poll_transmit()).collect();
+        assert!(sent.iter().any(|(_, m)| matches!(m, MavMessage::COMMAND_LONG(c)
+            if c.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL && c.param1 == SIM_STATE_DATA::ID as f32)));
+        // aligned at 2.0 m north (1.0 m from the wall)
+        let pos =
+            |x| MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA { x, ..Default::default() });
+        node.handle_message(0.02, &from, &pos(2.0));
+        let lat_e7_per_m = 1e7 / (6_378_137.0 * std::f64::consts::PI / 180.0);
+        let sim = |north_m: f64| {
+            MavMessage::SIM_STATE(SIM_STATE_DATA {
+                lat_int: -353_632_610 + (north_m * lat_e7_per_m).round() as i32,
+                lon_int: 1_491_652_299,
+                ..Default::default()
+            })
+        };
+        node.handle_message(0.03, &from, &sim(0.0));
+        let mut last_cm = None;
+        for i in 1..=60 {
+            let t = 0.03 + 0.05 * f64::from(i);
+            // the vehicle holds still; its estimate drifts 0.4 m north
+            node.handle_message(t, &from, &pos(2.4));
+            node.handle_message(t, &from, &sim(0.0));
+            node.tick(t);
+            for (_, m) in std::iter::from_fn(|| node.poll_transmit()) {
+                if let MavMessage::DISTANCE_SENSOR(d) = m {
+                    last_cm = Some(d.current_distance);
+                }
+            }
+        }
+        // still truly 1.0 m from the wall (the estimate would say 0.6 m; rangefinder noise ~1 cm)
+        let cm = last_cm.expect("a DISTANCE_SENSOR");
+        assert!((97..=103).contains(&cm), "{cm} cm");
     }
 }
