@@ -292,17 +292,9 @@ fn simulate_rejects_bad_input_with_exit_code_2() {
         ("--at", "-2"),
         ("--sample-rate", "5"),
     ] {
-        let o = propsonar(&[
-            "simulate",
-            "--distance",
-            "0.5",
-            "--motion",
-            "ramp",
-            flag,
-            value,
-            "--out",
-            &out,
-        ]);
+        let arg = format!("{flag}={value}"); // `--to=-1`: clap reads a bare -1 as a flag
+        let o =
+            propsonar(&["simulate", "--distance", "0.5", "--motion", "ramp", &arg, "--out", &out]);
         assert_input_error(&o, flag);
     }
     // An hour at 400 kHz is more than a WAV holds: refused up front, nothing written.

@@ -81,7 +81,11 @@ fn odd_chunks_are_padded_and_a_missing_pad_or_chunk_is_an_error() {
 #[test]
 fn missing_or_misplaced_fmt_and_bad_fields_are_clear_errors() {
     let data = chunk(b"data", &[0u8; 16]);
-    one_line_error(&riff(&[data.clone()]), "nofmt.wav", "no fmt chunk before the data chunk");
+    one_line_error(
+        &riff(std::slice::from_ref(&data)),
+        "nofmt.wav",
+        "no fmt chunk before the data chunk",
+    );
     one_line_error(&riff(&[chunk(b"LIST", b"xy")]), "empty.wav", "no fmt chunk");
     one_line_error(
         &riff(&[chunk(b"fmt ", &fmt_pcm(1, 2, 48_000, 4, 16))]),
@@ -111,7 +115,7 @@ fn missing_or_misplaced_fmt_and_bad_fields_are_clear_errors() {
         "24-bit samples do not fit",
     );
     one_line_error(
-        &riff(&[chunk(b"fmt ", &fmt_pcm(1, 2, 48_000, 4, 16)[..14].to_vec()), data.clone()]),
+        &riff(&[chunk(b"fmt ", &fmt_pcm(1, 2, 48_000, 4, 16)[..14]), data.clone()]),
         "tiny.wav",
         "fmt chunk of 14 bytes",
     );
