@@ -3,7 +3,7 @@
 //! (fractional delays applied as phase shifts in the frequency domain, 1/r spreading).
 //!
 //! cargo run --release --features std --example make_fixture -- [DATA_DIR] [OUT]
-//! (defaults: ../../shared/data/propeller-noise relative to firmware/, fixtures/frames.bin)
+//! (defaults: ../sim/data/propeller-noise relative to firmware/ (the shipped copies), fixtures/frames.bin)
 
 use std::f64::consts::PI;
 use std::path::PathBuf;
@@ -40,8 +40,7 @@ const NOISE_SEED: u64 = 0x5EED_F1C5_0000_0001;
 
 fn main() -> ExitCode {
     let mut args = std::env::args().skip(1);
-    let data =
-        PathBuf::from(args.next().unwrap_or_else(|| "../../shared/data/propeller-noise".into()));
+    let data = PathBuf::from(args.next().unwrap_or_else(|| "../sim/data/propeller-noise".into()));
     let out = PathBuf::from(args.next().unwrap_or_else(|| "fixtures/frames.bin".into()));
     match run(&data, &out) {
         Ok(()) => ExitCode::SUCCESS,

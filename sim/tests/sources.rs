@@ -37,7 +37,8 @@ fn self_noise_has_the_requested_snr() {
 #[test]
 fn recorded_propellers_load_and_differ() {
     let scene = Scene::paper_vehicle(&PropellerSound::Recorded);
-    let mut sim = Simulator::new(scene, 1).expect("recordings in ../shared/data/propeller-noise");
+    let mut sim =
+        Simulator::new(scene, 1).expect("the embedded recordings (sim/data/propeller-noise)");
     let out = sim.render(&Motion::Constant(0.5), 0.3).expect("render");
     assert!((power(&out[0]).sqrt() - 0.1).abs() < 0.03);
     // Each propeller alone: their signals must not be the same segment.
