@@ -67,7 +67,8 @@ fn bad_flag_values_exit_2() {
         ("--autopilot", "1", "SYS:COMP"),
     ] {
         let mut args = base.to_vec();
-        args.extend([flag, value]);
+        let pair = format!("{flag}={value}");
+        args.push(&pair);
         let out = propsonar(&args);
         assert_eq!(
             out.status.code(),
@@ -82,7 +83,8 @@ fn bad_flag_values_exit_2() {
 #[test]
 fn sitl_with_a_huge_duration_is_refused_not_a_panic() {
     for d in ["1e20", "inf", "-1", "0"] {
-        let out = propsonar(&["sitl", "--link", "udp-server:127.0.0.1:0", "--duration", d]);
+        let duration = format!("--duration={d}");
+        let out = propsonar(&["sitl", "--link", "udp-server:127.0.0.1:0", &duration]);
         assert_input_error(&out, "--duration");
     }
 }

@@ -41,6 +41,9 @@ pub const POSITION_NOISE_M: f64 = 0.0005;
 /// settles over its first seconds (seen: 12-14 mm of implied-wall drift before 3 s in the SITL),
 /// well inside the default bound, so nothing is skipped by default.
 pub const PLAUSIBILITY_WARMUP_S: f64 = 0.0;
+/// How wrong the assumed sensor latency may be (s): the acoustic estimate averages several
+/// frames (csd_frames x 23 ms hops), so it lags the vehicle by up to a few tenths of a second.
+pub const LATENCY_UNCERTAINTY_S: f64 = 0.25;
 /// Fewest samples in a window before it is judged.
 pub const PLAUSIBILITY_MIN_SAMPLES: u32 = 8;
 
@@ -155,6 +158,9 @@ pub struct ControllerConfig {
     pub plausibility_min_samples: u32,
     /// Plausibility: nothing is judged until this long after the first estimate (s).
     pub plausibility_warmup_s: f64,
+    /// Plausibility: how wrong `sensor_latency_s` may be (s); widens the bound while the speed
+    /// along the wall normal changes.
+    pub latency_uncertainty_s: f64,
 }
 
 impl Default for ControllerConfig {
@@ -193,6 +199,7 @@ impl Default for ControllerConfig {
             position_noise_m: POSITION_NOISE_M,
             plausibility_min_samples: PLAUSIBILITY_MIN_SAMPLES,
             plausibility_warmup_s: PLAUSIBILITY_WARMUP_S,
+            latency_uncertainty_s: LATENCY_UNCERTAINTY_S,
         }
     }
 }
@@ -202,7 +209,7 @@ impl ControllerConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         /// (field, value, lowest, highest, whether the lowest is allowed, the range as text)
         type Check = (&'static str, f64, f64, f64, bool, &'static str);
-        let checks: [Check; 22] = [
+        let checks: [Check; 23] = [
             ("min_distance_m", self.min_distance_m, 0.0, 5.0, false, "(0, 5] m"),
             ("estimate_stale_s", self.estimate_stale_s, 0.0, 10.0, false, "(0, 10] s"),
             ("position_stale_s", self.position_stale_s, 0.0, 10.0, false, "(0, 10] s"),
@@ -224,6 +231,7 @@ impl ControllerConfig {
             ("plausibility_floor_m", self.plausibility_floor_m, 0.0, 1.0, true, "[0, 1] m"),
             ("position_noise_m", self.position_noise_m, 0.0, 1.0, true, "[0, 1] m"),
             ("plausibility_warmup_s", self.plausibility_warmup_s, 0.0, 60.0, true, "[0, 60] s"),
+            ("latency_uncertainty_s", self.latency_uncertainty_s, 0.0, 5.0, true, "[0, 5] s"),
             (
                 "plausibility_min_samples",
                 f64::from(self.plausibility_min_samples),

@@ -28,6 +28,9 @@ pub struct PlausibilityParams {
     pub min_samples: u32,
     /// Nothing is judged until this long after the first sample (s): a sensor's own start-up.
     pub warmup_s: f64,
+    /// How wrong the assumed sensor latency may be (s): a lagging estimate makes the implied wall
+    /// move by lag x the change of the vehicle's speed, so the bound grows by this much.
+    pub latency_uncertainty_s: f64,
 }
 
 /// Why the sensor was declared implausible.
@@ -44,7 +47,7 @@ pub struct Implausible {
 #[derive(Debug, Clone)]
 pub struct PlausibilityMonitor {
     params: PlausibilityParams,
-    samples: VecDeque<(f64, f64, f64)>,
+    samples: VecDeque<(f64, f64, f64, f64)>,
     first_s: Option<f64>,
     peak_ratio: f64,
     peak_at_s: f64,
@@ -78,21 +81,29 @@ impl PlausibilityMonitor {
     }
 
     /// Offers "the wall is at `wall_m`" (forward coordinate, m) at `now_s`, a measurement of
-    /// variance `variance_m2`; `Some` when the window's drift exceeds its bound.
-    pub fn offer(&mut self, now_s: f64, wall_m: f64, variance_m2: f64) -> Option<Implausible> {
+    /// variance `variance_m2`, taken while the vehicle moved at `speed_m_s` along the wall normal;
+    /// `Some` when the window's drift exceeds its bound.
+    pub fn offer(
+        &mut self,
+        now_s: f64,
+        wall_m: f64,
+        variance_m2: f64,
+        speed_m_s: f64,
+    ) -> Option<Implausible> {
         if !(now_s.is_finite() && wall_m.is_finite() && variance_m2.is_finite()) {
             return None;
         }
+        let speed_m_s = if speed_m_s.is_finite() { speed_m_s } else { 0.0 };
         let variance_m2 = variance_m2.max(MIN_SAMPLE_STD_M * MIN_SAMPLE_STD_M);
         let window_s = self.params.window_s;
-        while self.samples.front().is_some_and(|&(t, _, _)| t < now_s - window_s) {
+        while self.samples.front().is_some_and(|&(t, ..)| t < now_s - window_s) {
             self.samples.pop_front();
         }
         if self.samples.len() >= MAX_WINDOW_SAMPLES {
             self.samples.pop_front();
         }
-        self.samples.push_back((now_s, wall_m, variance_m2));
-        let (t_first, _, _) = *self.samples.front()?;
+        self.samples.push_back((now_s, wall_m, variance_m2, speed_m_s));
+        let (t_first, ..) = *self.samples.front()?;
         let first_s = *self.first_s.get_or_insert(now_s);
         if now_s - first_s < self.params.warmup_s
             || self.samples.len() < self.params.min_samples.max(3) as usize
@@ -118,10 +129,10 @@ impl PlausibilityMonitor {
         let (st, sw, sv) = self
             .samples
             .iter()
-            .fold((0.0, 0.0, 0.0), |(st, sw, sv), &(t, w, v)| (st + t - t0, sw + w, sv + v));
+            .fold((0.0, 0.0, 0.0), |(st, sw, sv), &(t, w, v, _)| (st + t - t0, sw + w, sv + v));
         let (t_mean, w_mean, variance_m2) = (st / n, sw / n, sv / n);
         let (mut sxx, mut sxw) = (0.0, 0.0);
-        for &(t, w, _) in &self.samples {
+        for &(t, w, ..) in &self.samples {
             let dt = t - t0 - t_mean;
             sxx += dt * dt;
             sxw += dt * (w - w_mean);
@@ -133,14 +144,19 @@ impl PlausibilityMonitor {
         let residual_ss: f64 = self
             .samples
             .iter()
-            .map(|&(t, w, _)| (w - w_mean - slope * (t - t0 - t_mean)).powi(2))
+            .map(|&(t, w, ..)| (w - w_mean - slope * (t - t0 - t_mean)).powi(2))
             .sum();
         let residual_var = residual_ss / (n - 2.0).max(1.0);
         let w = self.params.window_s;
         let drift_var = w * w * variance_m2.max(residual_var) / sxx;
         let position_var = 2.0 * self.params.position_noise_m.powi(2);
-        let bound =
-            (self.params.sigma * (drift_var + position_var).sqrt()).max(self.params.floor_m);
+        let (v_min, v_max) = self
+            .samples
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &(.., v)| (a.min(v), b.max(v)));
+        let lag_m = self.params.latency_uncertainty_s * (v_max - v_min).max(0.0);
+        let bound = (self.params.sigma * (drift_var + position_var).sqrt() + lag_m)
+            .max(self.params.floor_m);
         (slope * w, bound)
     }
 }
@@ -162,6 +178,7 @@ mod tests {
             position_noise_m: 0.0005,
             min_samples: 8,
             warmup_s: 0.0,
+            latency_uncertainty_s: 0.25,
         }
     }
 
@@ -176,7 +193,7 @@ mod tests {
         (0..n).find_map(|i| {
             let t = f64::from(i) / rate_hz;
             let z = wall(t) + noise_m * rng.sample::<f64, _>(StandardNormal);
-            m.offer(t, z, ASSUMED_STD_M * ASSUMED_STD_M).map(|v| v.at_s)
+            m.offer(t, z, ASSUMED_STD_M * ASSUMED_STD_M, 0.0).map(|v| v.at_s)
         })
     }
 
@@ -208,9 +225,22 @@ mod tests {
         assert!(first_trip(30.0, 0.002, 6.0, jump).is_some());
         let mut m = PlausibilityMonitor::new(params());
         for i in 0..100 {
-            assert_eq!(m.offer(f64::from(i) * 0.01, f64::NAN, 1e-4), None);
-            assert_eq!(m.offer(f64::NAN, 1.0, 1e-4), None);
-            assert_eq!(m.offer(f64::from(i) * 0.01, 1.0, f64::INFINITY), None);
+            assert_eq!(m.offer(f64::from(i) * 0.01, f64::NAN, 1e-4, 0.0), None);
+            assert_eq!(m.offer(f64::NAN, 1.0, 1e-4, 0.0), None);
+            assert_eq!(m.offer(f64::from(i) * 0.01, 1.0, f64::INFINITY, f64::NAN), None);
+        }
+    }
+
+    #[test]
+    fn a_lagging_estimate_during_a_step_widens_the_bound_instead_of_tripping() {
+        // the vehicle accelerates to 10 cm/s away from the wall; the estimate lags 0.25 s, so the
+        // implied wall moves by lag x speed (25 mm) within the window
+        let mut m = PlausibilityMonitor::new(params());
+        for i in 0..300 {
+            let t = f64::from(i) / 30.0;
+            let v = if t < 4.0 { 0.0 } else { -0.1 * ((t - 4.0) / 0.5).min(1.0) };
+            let lag_error = -0.25 * v;
+            assert_eq!(m.offer(t, 3.0 + lag_error, ASSUMED_STD_M * ASSUMED_STD_M, v), None, "{t}");
         }
     }
 }

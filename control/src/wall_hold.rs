@@ -141,6 +141,7 @@ impl WallHoldController {
             position_noise_m: config.position_noise_m,
             min_samples: config.plausibility_min_samples,
             warmup_s: config.plausibility_warmup_s,
+            latency_uncertainty_s: config.latency_uncertainty_s,
         });
         Ok(WallHoldController {
             plausibility,
@@ -320,7 +321,13 @@ impl WallHoldController {
         if self.implausible.is_some() {
             return;
         }
-        if let Some(verdict) = self.plausibility.offer(now_s, wall_measured_m, variance_m2) {
+        let speed_m_s = match (self.position, self.axis) {
+            (Some(p), Some(axis)) => axis.forward(p.fix.velocity_ned_m_s),
+            _ => 0.0,
+        };
+        if let Some(verdict) =
+            self.plausibility.offer(now_s, wall_measured_m, variance_m2, speed_m_s)
+        {
             self.implausible = Some(verdict);
             let (drift_m, bound_m) = (verdict.drift_m, verdict.bound_m);
             self.push(now_s, ControlEvent::SensorImplausible { drift_m, bound_m });

@@ -241,7 +241,7 @@ impl CampaignReport {
         ));
         out.push_str(&format!("Command: `{command}`\n\n"));
         out.push_str("| measure | value |\n|---|---|\n");
-        let rows: [(&str, String); 10] = [
+        let rows: [(&str, String); 11] = [
             (
                 "closest true distance over all runs",
                 format!("{:.1} mm", min_of(&|r| r.min_true_distance_m) * 1000.0),
@@ -283,6 +283,17 @@ impl CampaignReport {
                 format!(
                     "{:.2} s",
                     self.runs.iter().filter_map(|r| r.release_latency_s).fold(0.0, f64::max)
+                ),
+            ),
+            (
+                "slowest hand-back in runs without a link drop",
+                format!(
+                    "{:.2} s",
+                    self.runs
+                        .iter()
+                        .filter(|r| r.plan.faults.link_drops.is_empty())
+                        .filter_map(|r| r.release_latency_s)
+                        .fold(0.0, f64::max)
                 ),
             ),
             ("unsafe runs", (n - safe).to_string()),
