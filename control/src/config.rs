@@ -41,9 +41,10 @@ pub const POSITION_NOISE_M: f64 = 0.0005;
 /// settles over its first seconds (seen: 12-14 mm of implied-wall drift before 3 s in the SITL),
 /// well inside the default bound, so nothing is skipped by default.
 pub const PLAUSIBILITY_WARMUP_S: f64 = 0.0;
-/// How wrong the assumed sensor latency may be (s): the acoustic estimate averages several
-/// frames (csd_frames x 23 ms hops), so it lags the vehicle by up to a few tenths of a second.
-pub const LATENCY_UNCERTAINTY_S: f64 = 0.25;
+/// How wrong the assumed sensor latency may be (s). 0 by default: 0.25 s (the acoustic estimate's
+/// averaging lag) lets a spoofed creep through while the vehicle moves (1 of 1000 campaign runs
+/// then commanded 74 mm); with 0 a paper-law step on the paper extraction trips (see report).
+pub const LATENCY_UNCERTAINTY_S: f64 = 0.0;
 /// Fewest samples in a window before it is judged.
 pub const PLAUSIBILITY_MIN_SAMPLES: u32 = 8;
 
