@@ -247,7 +247,8 @@ impl Mission {
             }
         }
         let total_s = self.duration_s();
-        if !(total_s <= MAX_MISSION_S) {
+        // NaN fails the range check too
+        if !(0.0..=MAX_MISSION_S).contains(&total_s) {
             return Err(whole(format!("total duration {total_s} s is over {MAX_MISSION_S} s")));
         }
         let levels: u64 = self
