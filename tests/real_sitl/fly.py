@@ -305,7 +305,7 @@ def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
         obs = Observer(pilot, out)
         obs.pump(3.0)
         summary["ingested_before_mission"] = obs.ingested
-        run = Proc([propsonar, "mission", mission, *mission_links, "--autopilot", flavour,
+        run = Proc([propsonar, "mission", mission, *mission_links,
                     "--no-arm", "--log", out / "mission.csv", "--metrics", out / "metrics.json",
                     "--force"], out / "mission.log", work)
         procs.append(run)

@@ -65,7 +65,7 @@ def main():
     ap.add_argument("--strict", action="store_true")
     args = ap.parse_args()
     lines = ["# Real autopilot SITL flights", "",
-             "Command: `bash scripts/checks/45-real-sitl.sh --record` (tests/real_sitl/fly.py per "
+             "Command: `bash scripts/real-sitl.sh --record` (tests/real_sitl/fly.py per "
              "autopilot, then tests/real_sitl/report.py). The mission is "
              "examples/missions/sitl-square.toml; the sensor is `propsonar sitl --sensor-only` "
              "following the SITL's true state; the vehicle takes off under the test's control and "

@@ -5,7 +5,7 @@
 # tests/real_sitl/report.py against the limits of the issue. Skips, saying so, where a SITL is absent.
 # `--record` writes docs/results/real-sitl.md; otherwise the report goes to target/real-sitl/.
 set -euo pipefail
-cd "$(dirname "$0")/../.."
+cd "$(dirname "$0")/.."
 root=$PWD
 out="$root/target/real-sitl"
 report="$out/real-sitl.md"
@@ -21,7 +21,7 @@ for flavour in ardupilot px4; do
         px4) dir="${PX4_DIR:-$shared/px4}"; exe="$dir/build/px4_sitl_default/bin/px4" ;;
     esac
     if [ ! -x "$exe" ]; then
-        echo "45-real-sitl: skip $flavour: $exe not found (set ${flavour^^}_DIR to a SITL build)"
+        echo "real-sitl: skip $flavour: $exe not found (set ${flavour^^}_DIR to a SITL build)"
         continue
     fi
     rm -rf "$out/$flavour"
@@ -31,7 +31,7 @@ for flavour in ardupilot px4; do
     runs+=("$out/$flavour")
 done
 if [ ${#runs[@]} -eq 0 ]; then
-    echo "45-real-sitl: no SITL present: skipped"
+    echo "real-sitl: no SITL present: skipped"
     exit 0
 fi
 mkdir -p "$(dirname "$report")"
