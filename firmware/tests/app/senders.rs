@@ -45,7 +45,10 @@ fn param_values(b: &mut Bench) -> Vec<(String, f32)> {
 }
 
 fn ack_results(b: &mut Bench) -> Vec<(MavCmd, MavResult)> {
-    only!(b.take(Port::Telem), COMMAND_ACK).into_iter().map(|(_, a)| (a.command, a.result)).collect()
+    only!(b.take(Port::Telem), COMMAND_ACK)
+        .into_iter()
+        .map(|(_, a)| (a.command, a.result))
+        .collect()
 }
 
 #[test]
