@@ -2,7 +2,9 @@
 # Cross-builds the firmware for thumbv7em-none-eabihf: the Teensy 4.0 image (firmware/firmware.hex,
 # with its SHA-256 in firmware/firmware.hex.sha256, checkable by `sha256sum -c` in firmware/) and the QEMU mps2-an500 harness ELF, then prints flash/RAM use and fails if the Teensy image does
 # not fit a Teensy 4.0 (1984 KiB flash; 512 KiB ITCM+DTCM; 512 KiB OCRAM).
-# Usage: scripts/build-firmware.sh [teensy|qemu|all]   (default: all)
+# Usage: scripts/build-firmware.sh [teensy|qemu|all|nostd]   (default: all; nostd builds only
+# propsonar-dsp and propsonar-dialect as the firmware uses them, for scripts/checks/30-nostd.sh:
+# same target dir, profile and flags, so the firmware build after it reuses them and `core`)
 # Toolchain: rustup with the target installed, else Debian's rustc-web + rust-web-src with
 # -Zbuild-std=core (rustup cannot add the target on machines without its download server).
 set -euo pipefail
@@ -35,6 +37,12 @@ for tool in arm-none-eabi-objcopy llvm-objcopy-22 llvm-objcopy rust-objcopy; do
 done
 
 build() { "${CARGO[@]}" build --quiet --release "${BUILD_STD[@]}" --target "$TARGET" "$@"; }
+
+if [ "$what" = nostd ]; then
+    build -p propsonar-dsp -p propsonar-dialect
+    echo "build-firmware: propsonar-dsp and propsonar-dialect built for $TARGET (no_std, the firmware's features)"
+    exit 0
+fi
 
 if [ "$what" = all ] || [ "$what" = teensy ]; then
     build -p propsonar-firmware --bin propsonar-firmware
