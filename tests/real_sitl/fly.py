@@ -28,6 +28,7 @@ SHARED_SITL = REPO.parent / "shared" / "sitl"
 # mission starts at its initial distance.
 TAKEOFF_ALT_M = 1.5
 MSG_INTERVAL_US = 20_000  # 50 Hz for the observer's own streams
+ARM_TIMEOUT_S = 120  # pre-arm checks (EKF, rangefinder data) may take this long to pass
 
 
 def ardupilot_dir() -> Path:
@@ -156,21 +157,28 @@ def command(m, cmd, *params, timeout_s=3.0, tries=5):
     return False
 
 
+def arm_with_retries(attempt, log) -> bool:
+    """Calls attempt() (a mode change and/or an arm command) until it succeeds: the autopilot
+    refuses to arm until its pre-arm checks pass (EKF, rangefinder data). False after 120 s."""
+    deadline = time.monotonic() + ARM_TIMEOUT_S
+    while time.monotonic() < deadline:
+        if attempt():
+            return True
+        time.sleep(2.0)
+    log(f"arming: refused for {ARM_TIMEOUT_S} s")
+    return False
+
+
 def ardupilot_takeoff(m, log) -> bool:
     """GUIDED, arm (retrying through the pre-arm checks), take off to TAKEOFF_ALT_M, hover."""
     for mid in (mavutil.mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
                 mavutil.mavlink.MAVLINK_MSG_ID_DISTANCE_SENSOR,
                 mavutil.mavlink.MAVLINK_MSG_ID_SIM_STATE):
         request_interval(m, mid, MSG_INTERVAL_US)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        if not command(m, mavutil.mavlink.MAV_CMD_DO_SET_MODE, 1, ARDUCOPTER_GUIDED, tries=1):
-            continue
-        if command(m, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, tries=1):
-            break
-        time.sleep(2.0)
-    else:
-        log("arming: refused for 120 s")
+    def guided_then_arm():
+        return (command(m, mavutil.mavlink.MAV_CMD_DO_SET_MODE, 1, ARDUCOPTER_GUIDED, tries=1)
+                and command(m, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, tries=1))
+    if not arm_with_retries(guided_then_arm, log):
         return False
     if not command(m, mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, TAKEOFF_ALT_M):
         log("takeoff refused")
@@ -187,13 +195,8 @@ def px4_takeoff(m, log) -> bool:
     for mid in (mavutil.mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
                 mavutil.mavlink.MAVLINK_MSG_ID_DISTANCE_SENSOR):
         request_interval(m, mid, MSG_INTERVAL_US)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        if command(m, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, tries=1):
-            break
-        time.sleep(2.0)
-    else:
-        log("arming: refused for 120 s")
+    if not arm_with_retries(
+            lambda: command(m, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, tries=1), log):
         return False
     if not command(m, mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, -1, 0, 0, float("nan"), float("nan"),
                    float("nan"), float("nan")):

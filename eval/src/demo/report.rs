@@ -259,41 +259,74 @@ numbers are means over the three runs (metrics.json). Controller: the default `t
     );
 }
 
+/// A table of our means beside the paper's: `heading`, the column names after "Method", and a row
+/// of cells per feedback.
+fn write_comparison(
+    s: &mut String,
+    heading: &str,
+    columns: &[&str],
+    rows: Vec<(&str, Vec<String>)>,
+) {
+    let _ = writeln!(s, "{heading}\n");
+    let _ = writeln!(s, "| Method | {} |", columns.join(" | "));
+    let _ = writeln!(s, "|---|{}", "---|".repeat(columns.len()));
+    for (name, cells) in rows {
+        let _ = writeln!(s, "| {name} | {} |", cells.join(" | "));
+    }
+}
+
 /// Our square-wave means beside the paper's Table II.
 fn write_square_table(s: &mut String, m: &MetricsJson) {
-    let _ = writeln!(s, "## Square wave (paper Table II)\n");
-    let _ = writeln!(s, "| Method | SS error v. target | SS std. dev. | Rise time | Overshoot % | paper: SS error | SS std | rise | overshoot |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
-    for (name, pe, ps, pr, po) in paper_rows(&PAPER_SQUARE, |r| r.0, |r, n| (n, r.1, r.2, r.3, r.4))
-    {
-        let ours = m.square.get(name);
-        let _ = writeln!(
-            s,
-            "| {name} | {} mm | {} mm | {} s | {} % | {pe} mm | {ps} mm | {pr} s | {} |",
-            cell(ours, |r| f1(r.ss_error_mm)),
-            cell(ours, |r| f1(r.ss_std_mm)),
-            cell(ours, |r| f2(r.rise_time_s)),
-            cell(ours, |r| f1(r.overshoot_pct)),
-            po.map_or("n/a".into(), |p| format!("{p} %")),
-        );
-    }
+    let columns = [
+        "SS error v. target",
+        "SS std. dev.",
+        "Rise time",
+        "Overshoot %",
+        "paper: SS error",
+        "SS std",
+        "rise",
+        "overshoot",
+    ];
+    let rows = paper_rows(&PAPER_SQUARE, |r| r.0, |r, n| (n, r.1, r.2, r.3, r.4))
+        .into_iter()
+        .map(|(name, pe, ps, pr, po)| {
+            let ours = m.square.get(name);
+            let cells = vec![
+                format!("{} mm", cell(ours, |r| f1(r.ss_error_mm))),
+                format!("{} mm", cell(ours, |r| f1(r.ss_std_mm))),
+                format!("{} s", cell(ours, |r| f2(r.rise_time_s))),
+                format!("{} %", cell(ours, |r| f1(r.overshoot_pct))),
+                format!("{pe} mm"),
+                format!("{ps} mm"),
+                format!("{pr} s"),
+                po.map_or("n/a".into(), |p| format!("{p} %")),
+            ];
+            (name, cells)
+        })
+        .collect();
+    write_comparison(s, "## Square wave (paper Table II)", &columns, rows);
 }
 
 /// Our sine-wave means beside the paper's Table III.
 fn write_sine_table(s: &mut String, m: &MetricsJson) {
-    let _ = writeln!(s, "\n## Sine wave (paper Table III)\n");
-    let _ = writeln!(s, "| Method | Avg error v. target | Std. dev. | Max error v. target | paper: avg | std | max |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
-    for (name, pa, ps, pm) in paper_rows(&PAPER_SINE, |r| r.0, |r, n| (n, r.1, r.2, r.3)) {
-        let ours = m.sine.get(name);
-        let _ = writeln!(
-            s,
-            "| {name} | {} mm | {} mm | {} mm | {pa} mm | {ps} mm | {pm} mm |",
-            cell(ours, |r| f1(r.avg_error_mm)),
-            cell(ours, |r| f1(r.std_mm)),
-            cell(ours, |r| f1(r.max_error_mm)),
-        );
-    }
+    let columns =
+        ["Avg error v. target", "Std. dev.", "Max error v. target", "paper: avg", "std", "max"];
+    let rows = paper_rows(&PAPER_SINE, |r| r.0, |r, n| (n, r.1, r.2, r.3))
+        .into_iter()
+        .map(|(name, pa, ps, pm)| {
+            let ours = m.sine.get(name);
+            let cells = vec![
+                format!("{} mm", cell(ours, |r| f1(r.avg_error_mm))),
+                format!("{} mm", cell(ours, |r| f1(r.std_mm))),
+                format!("{} mm", cell(ours, |r| f1(r.max_error_mm))),
+                format!("{pa} mm"),
+                format!("{ps} mm"),
+                format!("{pm} mm"),
+            ];
+            (name, cells)
+        })
+        .collect();
+    write_comparison(s, "\n## Sine wave (paper Table III)", &columns, rows);
 }
 
 /// The first seed's run of `test` with feedback `f` and control law `law`, if it succeeded.

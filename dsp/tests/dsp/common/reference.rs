@@ -54,14 +54,9 @@ impl ReferencePipeline {
             SpectralWindow::Rectangular => 1.0,
             SpectralWindow::Hann => (std::f64::consts::PI * x).sin().powi(2),
             SpectralWindow::Tukey => {
+                // raised-cosine tapers over the outer 1/8 of the band at each end, flat between
                 let edge = 0.125;
-                let t = if x < edge {
-                    x / edge
-                } else if x > 1.0 - edge {
-                    (1.0 - x) / edge
-                } else {
-                    return 1.0;
-                };
+                let t = (x.min(1.0 - x) / edge).min(1.0);
                 0.5 * (1.0 - (std::f64::consts::PI * t).cos())
             }
         }
