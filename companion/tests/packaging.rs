@@ -38,11 +38,22 @@ fn unit_runs_the_installed_config_and_the_package_installs_it_as_a_conffile() {
     let unit = packaging_file("propsonar.service");
     let exec: Vec<&str> = unit.lines().filter_map(|l| l.strip_prefix("ExecStart=")).collect();
     assert_eq!(exec, [format!("/usr/bin/propsonar run --config {CONFIG}").as_str()]);
-    let manifest =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("Cargo.toml"))
-            .expect("Cargo.toml");
-    let asset = format!("\"{}\"", CONFIG.trim_start_matches('/'));
-    assert!(manifest.contains(&asset), "the config is not installed at {CONFIG}");
-    assert!(manifest.contains(&format!("conf-files = [\"{CONFIG}\"]")), "not a conffile");
-    assert!(manifest.contains("[\"target/release/propsonar\", \"usr/bin/\""), "no binary asset");
+    // The package is assembled by scripts/build-deb.sh (60-deb.sh installs it and checks the
+    // same from dpkg's side); here: the script installs the packaged config there, as a conffile.
+    let script = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/build-deb.sh"),
+    )
+    .expect("scripts/build-deb.sh");
+    assert!(
+        script.contains(&format!("install -m 644 packaging/propsonar.toml \"$pkg{CONFIG}\"")),
+        "the config is not installed at {CONFIG}"
+    );
+    assert!(
+        script.contains(&format!("echo {CONFIG} >\"$pkg/DEBIAN/conffiles\"")),
+        "not a conffile"
+    );
+    assert!(
+        script.contains("install -m 755 \"$bin\" \"$pkg/usr/bin/propsonar\""),
+        "no binary in the package"
+    );
 }
