@@ -9,7 +9,7 @@ use propsonar_dialect::propsonar::MavSeverity;
 use crate::session::{
     AutopilotSession, Handshake, Observation, RangeSource, ReleaseStatus, SessionConfig,
 };
-use propsonar_control::{ConfigError, ControllerConfig};
+use propsonar_control::{ConfigError, ControllerConfig, Instant};
 
 use propsonar_control::mission::runner::{MissionRunner, RunnerState};
 use propsonar_control::mission::segments::Mission;
@@ -87,7 +87,7 @@ impl CompanionCore {
             return;
         }
         self.released = true;
-        self.runner.controller_mut().stop(now_s);
+        self.runner.controller_mut().stop(Instant::from_secs_f64(now_s));
         self.session.release(now_s);
     }
 
@@ -95,25 +95,26 @@ impl CompanionCore {
     pub fn handle_message(&mut self, now_s: f64, header: &MavHeader, message: &MavMessage) {
         let Some(obs) = self.session.handle_message(now_s, header, message) else { return };
         match obs {
-            Observation::Status(s) => self.runner.handle_status(now_s, s),
+            Observation::Status(s) => self.runner.handle_status(Instant::from_secs_f64(now_s), s),
             Observation::Position(p) => {
                 self.have_position = true;
-                self.runner.handle_position(now_s, p);
+                self.runner.handle_position(Instant::from_secs_f64(now_s), p);
             }
             Observation::Yaw(y) => {
                 self.have_yaw = true;
-                self.runner.handle_attitude(now_s, y);
+                self.runner.handle_attitude(Instant::from_secs_f64(now_s), y);
             }
             Observation::Range { sample, source } => {
                 if source == RangeSource::Rangefinder && sample.quality > 1 {
-                    self.runner.handle_rangefinder(now_s, sample.distance_m);
+                    self.runner
+                        .handle_rangefinder(Instant::from_secs_f64(now_s), sample.distance_m);
                 }
                 let wanted = match self.feedback {
                     Feedback::Rangefinder => source == RangeSource::Rangefinder,
                     Feedback::Acoustic => source == RangeSource::Acoustic,
                 };
                 if wanted {
-                    self.runner.handle_range(now_s, sample);
+                    self.runner.handle_range(Instant::from_secs_f64(now_s), sample);
                 }
             }
             Observation::CommandResult { .. } => {}
@@ -125,17 +126,17 @@ impl CompanionCore {
         if !self.started && self.session.flavour().is_some() && self.have_position && self.have_yaw
         {
             self.started = true;
-            self.runner.start(now_s);
+            self.runner.start(Instant::from_secs_f64(now_s));
             self.session.engage(now_s);
         }
         if let Handshake::Failed(why) = self.session.handshake() {
             if !self.released {
                 tracing::warn!("engaging failed: {why}");
-                self.runner.controller_mut().stop(now_s);
+                self.runner.controller_mut().stop(Instant::from_secs_f64(now_s));
             }
         }
         if self.started {
-            if let Some(sp) = self.runner.tick(now_s, truth_m) {
+            if let Some(sp) = self.runner.tick(Instant::from_secs_f64(now_s), truth_m) {
                 if !self.released {
                     self.session.send_setpoint(now_s, &sp);
                 }

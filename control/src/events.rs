@@ -1,6 +1,8 @@
 //! Events the controller reports (engagement, holds, rejected estimates, safety clamps); each is
 //! logged through `tracing` when raised and kept for the caller to poll.
 
+use propsonar_time::Instant;
+
 /// Why the controller is holding instead of following the target.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum HoldReason {
@@ -79,14 +81,14 @@ pub enum ControlEvent {
 /// An event with the time it happened.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TimedEvent {
-    pub at_s: f64,
+    pub at: Instant,
     pub event: ControlEvent,
 }
 
 impl TimedEvent {
     /// Logs the event: safety-relevant ones at warn, routine ones at info, per-estimate ones at debug.
     pub fn log(&self) {
-        let t = self.at_s;
+        let t = self.at.as_secs_f64();
         match self.event {
             ControlEvent::Started | ControlEvent::Engaged | ControlEvent::HoldExited => {
                 tracing::info!(t_s = t, event = ?self.event, "wall-hold");

@@ -2,8 +2,8 @@
 //! and vehicle state into position or velocity setpoints along the wall normal, with its own
 //! safety rules; and scripted missions (segments, runner, CSV log, the paper's metrics).
 //!
-//! No I/O and no clock here: every input carries `now_s` (seconds on the caller's clock, virtual or
-//! real); the MAVLink edge (propsonar-autopilot) translates to and from frames.
+//! No I/O and no clock here: every input carries `now` (a `propsonar_time::Instant` on the caller's
+//! clock, virtual or real); the MAVLink edge (propsonar-autopilot) translates to and from frames.
 
 pub mod config;
 pub mod events;
@@ -18,6 +18,7 @@ pub use config::{ConfigError, ControlLaw, ControllerConfig, OutputKind};
 pub use events::{ControlEvent, DisengageReason, HoldReason, RejectReason, TimedEvent};
 pub use inputs::{LocalPosition, RangeSample, Target, VehicleStatus};
 pub use plausibility::Implausible;
+pub use propsonar_time::{Duration, Instant};
 pub use setpoint::{Setpoint, SetpointKind};
 pub use wall_hold::{EngageState, WallHoldController};
 

@@ -11,6 +11,8 @@
 
 use std::collections::VecDeque;
 
+use propsonar_time::{Duration, Instant};
+
 /// Most samples kept in one window (a 200 Hz forger over 1 s fits; more are thinned by time).
 const MAX_WINDOW_SAMPLES: usize = 1024;
 /// A window must span at least this fraction of its length before it is judged.
@@ -21,13 +23,13 @@ const MIN_SAMPLE_STD_M: f64 = 0.001;
 /// Monitor settings (see `ControllerConfig` for meanings and defaults).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlausibilityParams {
-    pub window_s: f64,
+    pub window: Duration,
     pub sigma: f64,
     pub floor_m: f64,
     pub position_noise_m: f64,
     pub min_samples: u32,
-    /// Nothing is judged until this long after the first sample (s): a sensor's own start-up.
-    pub warmup_s: f64,
+    /// Nothing is judged until this long after the first sample: a sensor's own start-up.
+    pub warmup: Duration,
     /// How wrong the assumed sensor latency may be (s): a lagging estimate makes the implied wall
     /// move by lag x the change of the vehicle's speed, so the bound grows by this much.
     pub latency_uncertainty_s: f64,
@@ -36,7 +38,7 @@ pub struct PlausibilityParams {
 /// Why the sensor was declared implausible.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Implausible {
-    pub at_s: f64,
+    pub at: Instant,
     /// The implied wall's drift over the window (m; + = the wall "moved" away).
     pub drift_m: f64,
     /// The bound it exceeded (m).
@@ -47,10 +49,11 @@ pub struct Implausible {
 #[derive(Debug, Clone)]
 pub struct PlausibilityMonitor {
     params: PlausibilityParams,
-    samples: VecDeque<(f64, f64, f64, f64)>,
-    first_s: Option<f64>,
+    /// (time, implied wall m, variance m^2, speed along the normal m/s).
+    samples: VecDeque<(Instant, f64, f64, f64)>,
+    first: Option<Instant>,
     peak_ratio: f64,
-    peak_at_s: f64,
+    peak_at: Option<Instant>,
 }
 
 impl PlausibilityMonitor {
@@ -58,16 +61,16 @@ impl PlausibilityMonitor {
         PlausibilityMonitor {
             params,
             samples: VecDeque::new(),
-            first_s: None,
+            first: None,
             peak_ratio: 0.0,
-            peak_at_s: f64::NAN,
+            peak_at: None,
         }
     }
 
     /// Forgets the window (a new wall axis).
     pub fn reset(&mut self) {
         self.samples.clear();
-        self.first_s = None;
+        self.first = None;
     }
 
     /// Largest |drift| / bound seen so far (diagnostics: how close normal flight came to a trip).
@@ -75,39 +78,39 @@ impl PlausibilityMonitor {
         self.peak_ratio
     }
 
-    /// When the peak ratio was seen (s; NaN before any judged window).
-    pub fn peak_at_s(&self) -> f64 {
-        self.peak_at_s
+    /// When the peak ratio was seen (`None` before any judged window).
+    pub fn peak_at(&self) -> Option<Instant> {
+        self.peak_at
     }
 
-    /// Offers "the wall is at `wall_m`" (forward coordinate, m) at `now_s`, a measurement of
+    /// Offers "the wall is at `wall_m`" (forward coordinate, m) at `now`, a measurement of
     /// variance `variance_m2`, taken while the vehicle moved at `speed_m_s` along the wall normal;
     /// `Some` when the window's drift exceeds its bound.
     pub fn offer(
         &mut self,
-        now_s: f64,
+        now: Instant,
         wall_m: f64,
         variance_m2: f64,
         speed_m_s: f64,
     ) -> Option<Implausible> {
-        if !(now_s.is_finite() && wall_m.is_finite() && variance_m2.is_finite()) {
+        if !(wall_m.is_finite() && variance_m2.is_finite()) {
             return None;
         }
         let speed_m_s = if speed_m_s.is_finite() { speed_m_s } else { 0.0 };
         let variance_m2 = variance_m2.max(MIN_SAMPLE_STD_M * MIN_SAMPLE_STD_M);
-        let window_s = self.params.window_s;
-        while self.samples.front().is_some_and(|&(t, ..)| t < now_s - window_s) {
+        let window = self.params.window;
+        while self.samples.front().is_some_and(|&(t, ..)| t < now - window) {
             self.samples.pop_front();
         }
         if self.samples.len() >= MAX_WINDOW_SAMPLES {
             self.samples.pop_front();
         }
-        self.samples.push_back((now_s, wall_m, variance_m2, speed_m_s));
+        self.samples.push_back((now, wall_m, variance_m2, speed_m_s));
         let (t_first, ..) = *self.samples.front()?;
-        let first_s = *self.first_s.get_or_insert(now_s);
-        if now_s - first_s < self.params.warmup_s
+        let first = *self.first.get_or_insert(now);
+        if now - first < self.params.warmup
             || self.samples.len() < self.params.min_samples.max(3) as usize
-            || now_s - t_first < MIN_SPAN_FRACTION * window_s
+            || (now - t_first).as_secs_f64() < MIN_SPAN_FRACTION * window.as_secs_f64()
         {
             return None;
         }
@@ -115,9 +118,9 @@ impl PlausibilityMonitor {
         let ratio = drift_m.abs() / bound_m;
         if ratio.is_finite() && ratio > self.peak_ratio {
             self.peak_ratio = ratio;
-            self.peak_at_s = now_s;
+            self.peak_at = Some(now);
         }
-        (drift_m.abs() > bound_m).then_some(Implausible { at_s: now_s, drift_m, bound_m })
+        (drift_m.abs() > bound_m).then_some(Implausible { at: now, drift_m, bound_m })
     }
 
     /// Least-squares slope of the window x its length, and the bound: sigma standard deviations of
@@ -126,14 +129,14 @@ impl PlausibilityMonitor {
     fn drift_and_bound(&self) -> (f64, f64) {
         let n = self.samples.len() as f64;
         let t0 = self.samples[0].0;
-        let (st, sw, sv) = self
-            .samples
-            .iter()
-            .fold((0.0, 0.0, 0.0), |(st, sw, sv), &(t, w, v, _)| (st + t - t0, sw + w, sv + v));
+        let (st, sw, sv) =
+            self.samples.iter().fold((0.0, 0.0, 0.0), |(st, sw, sv), &(t, w, v, _)| {
+                (st + (t - t0).as_secs_f64(), sw + w, sv + v)
+            });
         let (t_mean, w_mean, variance_m2) = (st / n, sw / n, sv / n);
         let (mut sxx, mut sxw) = (0.0, 0.0);
         for &(t, w, ..) in &self.samples {
-            let dt = t - t0 - t_mean;
+            let dt = (t - t0).as_secs_f64() - t_mean;
             sxx += dt * dt;
             sxw += dt * (w - w_mean);
         }
@@ -144,10 +147,10 @@ impl PlausibilityMonitor {
         let residual_ss: f64 = self
             .samples
             .iter()
-            .map(|&(t, w, ..)| (w - w_mean - slope * (t - t0 - t_mean)).powi(2))
+            .map(|&(t, w, ..)| (w - w_mean - slope * ((t - t0).as_secs_f64() - t_mean)).powi(2))
             .sum();
         let residual_var = residual_ss / (n - 2.0).max(1.0);
-        let w = self.params.window_s;
+        let w = self.params.window.as_secs_f64();
         let drift_var = w * w * variance_m2.max(residual_var) / sxx;
         let position_var = 2.0 * self.params.position_noise_m.powi(2);
         let (v_min, v_max) = self
@@ -172,12 +175,12 @@ mod tests {
 
     fn params() -> PlausibilityParams {
         PlausibilityParams {
-            window_s: 1.0,
+            window: Duration::from_secs(1),
             sigma: 3.0,
             floor_m: 0.006,
             position_noise_m: 0.0005,
             min_samples: 8,
-            warmup_s: 0.0,
+            warmup: Duration::ZERO,
             latency_uncertainty_s: 0.25,
         }
     }
@@ -193,7 +196,8 @@ mod tests {
         (0..n).find_map(|i| {
             let t = f64::from(i) / rate_hz;
             let z = wall(t) + noise_m * rng.sample::<f64, _>(StandardNormal);
-            m.offer(t, z, ASSUMED_STD_M * ASSUMED_STD_M, 0.0).map(|v| v.at_s)
+            m.offer(Instant::from_secs_f64(t), z, ASSUMED_STD_M * ASSUMED_STD_M, 0.0)
+                .map(|v| v.at.as_secs_f64())
         })
     }
 
@@ -224,10 +228,10 @@ mod tests {
         let jump = |t: f64| if t < 3.0 { 3.0 } else { 3.05 };
         assert!(first_trip(30.0, 0.002, 6.0, jump).is_some());
         let mut m = PlausibilityMonitor::new(params());
-        for i in 0..100 {
-            assert_eq!(m.offer(f64::from(i) * 0.01, f64::NAN, 1e-4, 0.0), None);
-            assert_eq!(m.offer(f64::NAN, 1.0, 1e-4, 0.0), None);
-            assert_eq!(m.offer(f64::from(i) * 0.01, 1.0, f64::INFINITY, f64::NAN), None);
+        for i in 0..100u64 {
+            let t = Instant::from_millis(10 * i);
+            assert_eq!(m.offer(t, f64::NAN, 1e-4, 0.0), None);
+            assert_eq!(m.offer(t, 1.0, f64::INFINITY, f64::NAN), None);
         }
     }
 
@@ -240,7 +244,8 @@ mod tests {
             let t = f64::from(i) / 30.0;
             let v = if t < 4.0 { 0.0 } else { -0.1 * ((t - 4.0) / 0.5).min(1.0) };
             let lag_error = -0.25 * v;
-            assert_eq!(m.offer(t, 3.0 + lag_error, ASSUMED_STD_M * ASSUMED_STD_M, v), None, "{t}");
+            let at = Instant::from_secs_f64(t);
+            assert_eq!(m.offer(at, 3.0 + lag_error, ASSUMED_STD_M * ASSUMED_STD_M, v), None, "{t}");
         }
     }
 }

@@ -2,6 +2,8 @@
 //! each estimate d taken at odometry position p says "the wall is at p + d". Innovation gating
 //! rejects outliers; consistent disagreement re-initialises the filter.
 
+use propsonar_time::Instant;
+
 /// Outcome of offering one measurement to the filter.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum WallUpdate {
@@ -36,7 +38,7 @@ pub struct WallFilter {
 struct WallState {
     wall_m: f64,
     variance_m2: f64,
-    updated_s: f64,
+    updated: Instant,
 }
 
 impl WallFilter {
@@ -44,11 +46,11 @@ impl WallFilter {
         WallFilter { params, state: None, consecutive_rejects: 0 }
     }
 
-    /// The wall's forward coordinate (m) and its variance, predicted to `now_s`.
-    pub fn wall_m(&self, now_s: f64) -> Option<(f64, f64)> {
+    /// The wall's forward coordinate (m) and its variance, predicted to `now`.
+    pub fn wall_m(&self, now: Instant) -> Option<(f64, f64)> {
         self.state.map(|s| {
-            let dt = (now_s - s.updated_s).max(0.0);
-            (s.wall_m, s.variance_m2 + self.params.process_noise_m2_s * dt)
+            let dt_s = (now - s.updated).as_secs_f64();
+            (s.wall_m, s.variance_m2 + self.params.process_noise_m2_s * dt_s)
         })
     }
 
@@ -58,10 +60,10 @@ impl WallFilter {
         self.consecutive_rejects = 0;
     }
 
-    /// Offers the measurement "wall at `wall_measured_m`" with variance `variance_m2` at `now_s`.
-    pub fn update(&mut self, now_s: f64, wall_measured_m: f64, variance_m2: f64) -> WallUpdate {
-        let Some((wall_m, predicted_var)) = self.wall_m(now_s) else {
-            self.restart(now_s, wall_measured_m, variance_m2);
+    /// Offers the measurement "wall at `wall_measured_m`" with variance `variance_m2` at `now`.
+    pub fn update(&mut self, now: Instant, wall_measured_m: f64, variance_m2: f64) -> WallUpdate {
+        let Some((wall_m, predicted_var)) = self.wall_m(now) else {
+            self.restart(now, wall_measured_m, variance_m2);
             return WallUpdate::Initialised;
         };
         let innovation_m = wall_measured_m - wall_m;
@@ -70,7 +72,7 @@ impl WallFilter {
         if innovation_m.abs() > gate_m {
             self.consecutive_rejects += 1;
             if self.consecutive_rejects >= self.params.reacquire_after {
-                self.restart(now_s, wall_measured_m, variance_m2);
+                self.restart(now, wall_measured_m, variance_m2);
                 return WallUpdate::Reacquired;
             }
             return WallUpdate::Rejected { innovation_m };
@@ -80,20 +82,25 @@ impl WallFilter {
         self.state = Some(WallState {
             wall_m: wall_m + gain * innovation_m,
             variance_m2: (1.0 - gain) * predicted_var,
-            updated_s: now_s,
+            updated: now,
         });
         WallUpdate::Accepted { innovation_m }
     }
 
-    fn restart(&mut self, now_s: f64, wall_m: f64, variance_m2: f64) {
+    fn restart(&mut self, now: Instant, wall_m: f64, variance_m2: f64) {
         self.consecutive_rejects = 0;
-        self.state = Some(WallState { wall_m, variance_m2, updated_s: now_s });
+        self.state = Some(WallState { wall_m, variance_m2, updated: now });
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `i` steps of 50 ms after the epoch.
+    fn at_step(i: u64) -> Instant {
+        Instant::from_millis(50 * i)
+    }
 
     fn params() -> WallFilterParams {
         WallFilterParams {
@@ -108,11 +115,11 @@ mod tests {
     fn converges_to_the_mean_of_noisy_measurements() {
         let mut f = WallFilter::new(params());
         // alternating +-10 mm around 1.0 m: the filter ends near 1.0 with small variance.
-        for i in 0..200 {
+        for i in 0..200u64 {
             let z = 1.0 + if i % 2 == 0 { 0.01 } else { -0.01 };
-            f.update(f64::from(i) * 0.05, z, 1e-4);
+            f.update(at_step(i), z, 1e-4);
         }
-        let (w, var) = f.wall_m(10.0).expect("initialised");
+        let (w, var) = f.wall_m(Instant::from_secs_f64(10.0)).expect("initialised");
         assert!((w - 1.0).abs() < 0.003, "wall {w}");
         assert!(var < 2e-5, "variance {var}");
     }
@@ -120,18 +127,18 @@ mod tests {
     #[test]
     fn rejects_an_outlier_then_reacquires_after_consistent_disagreement() {
         let mut f = WallFilter::new(params());
-        for i in 0..40 {
-            f.update(f64::from(i) * 0.05, 1.0, 1e-4);
+        for i in 0..40u64 {
+            f.update(at_step(i), 1.0, 1e-4);
         }
-        assert!(matches!(f.update(2.0, 1.5, 1e-4), WallUpdate::Rejected { .. }));
-        let (w, _) = f.wall_m(2.0).expect("initialised");
+        assert!(matches!(f.update(at_step(40), 1.5, 1e-4), WallUpdate::Rejected { .. }));
+        let (w, _) = f.wall_m(at_step(40)).expect("initialised");
         assert!((w - 1.0).abs() < 1e-9, "outlier moved the wall to {w}");
         let mut last = WallUpdate::Initialised;
-        for i in 1..5 {
-            last = f.update(2.0 + f64::from(i) * 0.05, 1.5, 1e-4);
+        for i in 1..5u64 {
+            last = f.update(at_step(40 + i), 1.5, 1e-4);
         }
         assert_eq!(last, WallUpdate::Reacquired);
-        let (w, _) = f.wall_m(2.3).expect("initialised");
+        let (w, _) = f.wall_m(at_step(46)).expect("initialised");
         assert!((w - 1.5).abs() < 1e-9);
     }
 }

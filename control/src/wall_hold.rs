@@ -6,6 +6,8 @@
 
 use std::collections::VecDeque;
 
+use propsonar_time::{duration_from_secs_f64, Duration, Instant};
+
 use super::config::{ConfigError, ControlLaw, ControllerConfig, OutputKind};
 use super::events::{ControlEvent, DisengageReason, HoldReason, RejectReason, TimedEvent};
 use super::inputs::{LocalPosition, RangeSample, Target, VehicleStatus};
@@ -13,18 +15,18 @@ use super::plausibility::{Implausible, PlausibilityMonitor, PlausibilityParams};
 use super::setpoint::{Setpoint, SetpointKind};
 use super::wall_filter::{WallFilter, WallFilterParams, WallUpdate};
 
-/// Odometry history kept for latency compensation (s).
-const HISTORY_S: f64 = 2.0;
-/// Longest extrapolation of the last LOCAL_POSITION_NED with its velocity (s).
-const MAX_EXTRAPOLATION_S: f64 = 0.2;
-/// Longest control step integrated at once (s): a late poll must not kick the reference.
-const MAX_TICK_S: f64 = 0.2;
+/// Odometry history kept for latency compensation.
+const HISTORY: Duration = Duration::from_secs(2);
+/// Longest extrapolation of the last LOCAL_POSITION_NED with its velocity.
+const MAX_EXTRAPOLATION: Duration = Duration::from_millis(200);
+/// Longest control step integrated at once: a late poll must not kick the reference.
+const MAX_TICK: Duration = Duration::from_millis(200);
 /// Events kept for polling before the oldest are dropped (they are logged either way).
 const MAX_QUEUED_EVENTS: usize = 4096;
-/// Estimates are offered to the plausibility test only while LOCAL_POSITION_NED is this fresh (s):
+/// Estimates are offered to the plausibility test only while LOCAL_POSITION_NED is this fresh:
 /// three missed messages at 20 Hz. With stale odometry (a link drop) the implied wall drifts with
 /// the vehicle's unseen motion, which says nothing about the sensor.
-const PLAUSIBILITY_MAX_ODOMETRY_AGE_S: f64 = 0.15;
+const PLAUSIBILITY_MAX_ODOMETRY_AGE: Duration = Duration::from_millis(150);
 /// Smallest measurement std the wall filter will believe (m): 1 mm, the DISTANCE_SENSOR cm field's
 /// resolution is coarser than this anyway.
 const MIN_MEASUREMENT_STD_M: f64 = 0.001;
@@ -82,14 +84,14 @@ impl Axis {
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct PositionFix {
-    at_s: f64,
+    at: Instant,
     fix: LocalPosition,
 }
 
 /// Latest accepted range measurement, as used by the safety layer and the paper law.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct AcceptedRange {
-    at_s: f64,
+    at: Instant,
     distance_m: f64,
     /// Odometry forward coordinate the measurement belongs to (m), when known.
     forward_m: Option<f64>,
@@ -99,20 +101,25 @@ struct AcceptedRange {
 #[derive(Debug)]
 pub struct WallHoldController {
     config: ControllerConfig,
+    /// `config`'s stale limits and sensor latency, converted once.
+    estimate_stale: Duration,
+    position_stale: Duration,
+    sensor_latency: Duration,
     state: EngageState,
     target: Option<Target>,
     position: Option<PositionFix>,
     yaw_rad: Option<f64>,
     status: Option<VehicleStatus>,
     axis: Option<Axis>,
-    history: VecDeque<(f64, f64)>,
+    /// (time, forward coordinate m) of recent LOCAL_POSITION_NED fixes.
+    history: VecDeque<(Instant, f64)>,
     wall: WallFilter,
     plausibility: PlausibilityMonitor,
     implausible: Option<Implausible>,
     accepted: Option<AcceptedRange>,
     reference_m: Option<f64>,
     integral_m: f64,
-    last_tick_s: Option<f64>,
+    last_tick: Option<Instant>,
     paper_command_m: Option<f64>,
     paper_fresh: bool,
     hold: Option<(HoldReason, f64)>,
@@ -135,17 +142,20 @@ impl WallHoldController {
             reacquire_after: config.reacquire_after,
         });
         let plausibility = PlausibilityMonitor::new(PlausibilityParams {
-            window_s: config.plausibility_window_s,
+            window: duration_from_secs_f64(config.plausibility_window_s),
             sigma: config.plausibility_sigma,
             floor_m: config.plausibility_floor_m,
             position_noise_m: config.position_noise_m,
             min_samples: config.plausibility_min_samples,
-            warmup_s: config.plausibility_warmup_s,
+            warmup: duration_from_secs_f64(config.plausibility_warmup_s),
             latency_uncertainty_s: config.latency_uncertainty_s,
         });
         Ok(WallHoldController {
             plausibility,
             implausible: None,
+            estimate_stale: duration_from_secs_f64(config.estimate_stale_s),
+            position_stale: duration_from_secs_f64(config.position_stale_s),
+            sensor_latency: duration_from_secs_f64(config.sensor_latency_s),
             config,
             state: EngageState::Idle,
             target: None,
@@ -158,7 +168,7 @@ impl WallHoldController {
             accepted: None,
             reference_m: None,
             integral_m: 0.0,
-            last_tick_s: None,
+            last_tick: None,
             paper_command_m: None,
             paper_fresh: false,
             hold: None,
@@ -186,7 +196,7 @@ impl WallHoldController {
 
     /// Starts commanding: latches the wall axis from the current heading and streams holds until
     /// the autopilot is armed and in its companion mode.
-    pub fn start(&mut self, now_s: f64) {
+    pub fn start(&mut self, now: Instant) {
         if matches!(self.state, EngageState::Priming | EngageState::Active) {
             return;
         }
@@ -197,60 +207,60 @@ impl WallHoldController {
         self.hold = None;
         self.reference_m = None;
         self.paper_command_m = None;
-        self.push(now_s, ControlEvent::Started);
+        self.push(now, ControlEvent::Started);
         if let Some(status) = self.status {
-            self.handle_status(now_s, status);
+            self.handle_status(now, status);
         }
     }
 
     /// Stops commanding.
-    pub fn stop(&mut self, now_s: f64) {
+    pub fn stop(&mut self, now: Instant) {
         if !matches!(self.state, EngageState::Disengaged(_)) {
             self.state = EngageState::Disengaged(DisengageReason::Stopped);
-            self.push(now_s, ControlEvent::Disengaged(DisengageReason::Stopped));
+            self.push(now, ControlEvent::Disengaged(DisengageReason::Stopped));
         }
     }
 
     /// HEARTBEAT: arming and mode. Leaving the companion mode or disarming while active disengages.
-    pub fn handle_status(&mut self, now_s: f64, status: VehicleStatus) {
+    pub fn handle_status(&mut self, now: Instant, status: VehicleStatus) {
         self.status = Some(status);
         match self.state {
             EngageState::Priming if status.armed && status.companion_mode => {
                 self.state = EngageState::Active;
                 self.reference_m = None;
-                self.last_tick_s = None;
-                self.push(now_s, ControlEvent::Engaged);
+                self.last_tick = None;
+                self.push(now, ControlEvent::Engaged);
             }
             EngageState::Active if !status.armed => {
                 self.state = EngageState::Disengaged(DisengageReason::Disarmed);
-                self.push(now_s, ControlEvent::Disengaged(DisengageReason::Disarmed));
+                self.push(now, ControlEvent::Disengaged(DisengageReason::Disarmed));
             }
             EngageState::Active if !status.companion_mode => {
                 self.state = EngageState::Disengaged(DisengageReason::ModeChanged);
-                self.push(now_s, ControlEvent::Disengaged(DisengageReason::ModeChanged));
+                self.push(now, ControlEvent::Disengaged(DisengageReason::ModeChanged));
             }
             _ => {}
         }
     }
 
     /// LOCAL_POSITION_NED.
-    pub fn handle_position(&mut self, now_s: f64, fix: LocalPosition) {
-        self.position = Some(PositionFix { at_s: now_s, fix });
+    pub fn handle_position(&mut self, now: Instant, fix: LocalPosition) {
+        self.position = Some(PositionFix { at: now, fix });
         if self.axis.is_none() {
             if let Some(yaw) = self.yaw_rad {
                 self.latch_axis(yaw, fix.position_ned_m);
             }
         }
         if let Some(axis) = self.axis {
-            self.history.push_back((now_s, axis.forward(fix.position_ned_m)));
-            while self.history.front().is_some_and(|&(t, _)| t < now_s - HISTORY_S) {
+            self.history.push_back((now, axis.forward(fix.position_ned_m)));
+            while self.history.front().is_some_and(|&(t, _)| t < now - HISTORY) {
                 self.history.pop_front();
             }
         }
     }
 
     /// ATTITUDE: heading (rad, NED yaw).
-    pub fn handle_attitude(&mut self, _now_s: f64, yaw_rad: f64) {
+    pub fn handle_attitude(&mut self, _now: Instant, yaw_rad: f64) {
         if !yaw_rad.is_finite() {
             return;
         }
@@ -263,17 +273,17 @@ impl WallHoldController {
     }
 
     /// A wall-distance estimate. Rejected when not finite, of low quality, or (tracking) an outlier.
-    pub fn handle_range(&mut self, now_s: f64, sample: RangeSample) {
+    pub fn handle_range(&mut self, now: Instant, sample: RangeSample) {
         if !sample.distance_m.is_finite() {
-            self.push(now_s, ControlEvent::EstimateRejected(RejectReason::NotFinite));
+            self.push(now, ControlEvent::EstimateRejected(RejectReason::NotFinite));
             return;
         }
         if sample.quality < self.config.min_quality {
             let reason = RejectReason::LowQuality { quality: sample.quality };
-            self.push(now_s, ControlEvent::EstimateRejected(reason));
+            self.push(now, ControlEvent::EstimateRejected(reason));
             return;
         }
-        let forward_m = self.forward_at(now_s - self.config.sensor_latency_s);
+        let forward_m = self.forward_at(now - self.sensor_latency);
         let tracking = self.config.law == ControlLaw::Tracking;
         if tracking && forward_m.is_none() {
             // Without odometry there is nothing to fuse with; the estimate is not used.
@@ -289,35 +299,33 @@ impl WallHoldController {
                 .unwrap_or(std_m * std_m)
                 .max(MIN_MEASUREMENT_STD_M * MIN_MEASUREMENT_STD_M);
             let wall_measured_m = forward_m + sample.distance_m;
-            match self.wall.update(now_s, wall_measured_m, variance_m2) {
+            match self.wall.update(now, wall_measured_m, variance_m2) {
                 WallUpdate::Rejected { innovation_m } if tracking => {
                     let reason = RejectReason::Outlier { innovation_m };
-                    self.push(now_s, ControlEvent::EstimateRejected(reason));
+                    self.push(now, ControlEvent::EstimateRejected(reason));
                     return;
                 }
                 WallUpdate::Rejected { .. } => {}
                 update => {
                     if update == WallUpdate::Reacquired && tracking {
                         let wall_forward_m = wall_measured_m;
-                        self.push(now_s, ControlEvent::WallReacquired { wall_forward_m });
+                        self.push(now, ControlEvent::WallReacquired { wall_forward_m });
                         self.reference_m = None;
                     }
                     // a reacquired wall is offered too: a jump is a drift as well
-                    let fresh = self
-                        .position
-                        .is_some_and(|p| now_s - p.at_s <= PLAUSIBILITY_MAX_ODOMETRY_AGE_S);
+                    let fresh =
+                        self.position.is_some_and(|p| now - p.at <= PLAUSIBILITY_MAX_ODOMETRY_AGE);
                     if fresh {
-                        self.check_plausibility(now_s, wall_measured_m, variance_m2);
+                        self.check_plausibility(now, wall_measured_m, variance_m2);
                     }
                 }
             }
         }
-        self.accepted =
-            Some(AcceptedRange { at_s: now_s, distance_m: sample.distance_m, forward_m });
+        self.accepted = Some(AcceptedRange { at: now, distance_m: sample.distance_m, forward_m });
         self.paper_fresh = true;
     }
 
-    fn check_plausibility(&mut self, now_s: f64, wall_measured_m: f64, variance_m2: f64) {
+    fn check_plausibility(&mut self, now: Instant, wall_measured_m: f64, variance_m2: f64) {
         if self.implausible.is_some() {
             return;
         }
@@ -325,12 +333,11 @@ impl WallHoldController {
             (Some(p), Some(axis)) => axis.forward(p.fix.velocity_ned_m_s),
             _ => 0.0,
         };
-        if let Some(verdict) =
-            self.plausibility.offer(now_s, wall_measured_m, variance_m2, speed_m_s)
+        if let Some(verdict) = self.plausibility.offer(now, wall_measured_m, variance_m2, speed_m_s)
         {
             self.implausible = Some(verdict);
             let (drift_m, bound_m) = (verdict.drift_m, verdict.bound_m);
-            self.push(now_s, ControlEvent::SensorImplausible { drift_m, bound_m });
+            self.push(now, ControlEvent::SensorImplausible { drift_m, bound_m });
         }
     }
 
@@ -340,18 +347,19 @@ impl WallHoldController {
         self.implausible
     }
 
-    /// Largest drift/bound ratio of the plausibility test so far (1 = trip), and when (s).
-    pub fn plausibility_peak(&self) -> (f64, f64) {
-        (self.plausibility.peak_ratio(), self.plausibility.peak_at_s())
+    /// Largest drift/bound ratio of the plausibility test so far (1 = trip), and when (`None`
+    /// before any judged window).
+    pub fn plausibility_peak(&self) -> (f64, Option<Instant>) {
+        (self.plausibility.peak_ratio(), self.plausibility.peak_at())
     }
 
     /// The controller's current wall-distance estimate (m), for logs.
-    pub fn distance_estimate_m(&self, now_s: f64) -> Option<f64> {
+    pub fn distance_estimate_m(&self, now: Instant) -> Option<f64> {
         match self.config.law {
             ControlLaw::Paper => self.accepted.map(|a| a.distance_m),
             ControlLaw::Tracking => {
-                let (wall_m, _) = self.wall.wall_m(now_s)?;
-                Some(wall_m - self.forward_now(now_s)?)
+                let (wall_m, _) = self.wall.wall_m(now)?;
+                Some(wall_m - self.forward_now(now)?)
             }
         }
     }
@@ -364,7 +372,7 @@ impl WallHoldController {
     /// The setpoint to send now, if any. Call at the control rate (10-50 Hz). The tracking law and
     /// velocity outputs produce one every call; the paper law with position output one per accepted
     /// estimate (and one per change of hold state); callers that must stream (PX4) repeat the last.
-    pub fn poll_setpoint(&mut self, now_s: f64) -> Option<Setpoint> {
+    pub fn poll_setpoint(&mut self, now: Instant) -> Option<Setpoint> {
         if !matches!(self.state, EngageState::Priming | EngageState::Active) {
             return None;
         }
@@ -374,25 +382,23 @@ impl WallHoldController {
             self.latch_axis(yaw, fix.fix.position_ned_m);
         }
         let axis = self.axis?;
-        let forward_now = self.forward_now(now_s)?;
-        let dt = self.last_tick_s.map_or(0.0, |t| (now_s - t).clamp(0.0, MAX_TICK_S));
-        self.last_tick_s = Some(now_s);
+        let forward_now = self.forward_now(now)?;
+        let dt_s = self.last_tick.map_or(0.0, |t| (now - t).min(MAX_TICK).as_secs_f64());
+        self.last_tick = Some(now);
 
         let hold_reason = if self.state == EngageState::Priming {
             Some(HoldReason::Priming)
         } else if self.implausible.is_some() {
             Some(HoldReason::SensorImplausible)
-        } else if now_s - fix.at_s > self.config.position_stale_s {
+        } else if now - fix.at > self.position_stale {
             Some(HoldReason::PositionStale)
         } else {
             match self.accepted {
                 None => Some(HoldReason::NoEstimate),
-                Some(a) if now_s - a.at_s > self.config.estimate_stale_s => {
-                    Some(HoldReason::EstimateStale)
-                }
+                Some(a) if now - a.at > self.estimate_stale => Some(HoldReason::EstimateStale),
                 Some(_)
                     if self.config.law == ControlLaw::Tracking
-                        && self.wall.wall_m(now_s).is_none() =>
+                        && self.wall.wall_m(now).is_none() =>
                 {
                     Some(HoldReason::NoEstimate)
                 }
@@ -400,24 +406,24 @@ impl WallHoldController {
             }
         };
         if let Some(reason) = hold_reason {
-            return Some(self.hold_setpoint(now_s, axis, reason, forward_now));
+            return Some(self.hold_setpoint(now, axis, reason, forward_now));
         }
         if let Some((_, _)) = self.hold.take() {
-            self.push(now_s, ControlEvent::HoldExited);
+            self.push(now, ControlEvent::HoldExited);
             self.hold_changed = true;
             self.reference_m = None;
             self.paper_command_m = None;
         }
         match self.config.law {
             ControlLaw::Tracking => {
-                let (command_m, feedforward_m_s) = self.tracking_command(now_s, dt, forward_now)?;
-                Some(self.finish(now_s, axis, command_m, forward_now, feedforward_m_s, None))
+                let (command_m, feedforward_m_s) = self.tracking_command(now, dt_s, forward_now)?;
+                Some(self.finish(now, axis, command_m, forward_now, feedforward_m_s, None))
             }
             ControlLaw::Paper => {
                 if self.paper_fresh {
                     self.paper_fresh = false;
                     let a = self.accepted?;
-                    let target_m = self.clamped_target(now_s).distance_m;
+                    let target_m = self.clamped_target(now).distance_m;
                     // x_c = Kp (x_t - x_p): a correction of the wall distance; + = away from the wall.
                     let correction_m = self.config.paper_kp * (target_m - a.distance_m);
                     let base_m = a.forward_m.unwrap_or(forward_now);
@@ -426,15 +432,20 @@ impl WallHoldController {
                     return None;
                 }
                 let command_m = self.paper_command_m.unwrap_or(forward_now);
-                Some(self.finish(now_s, axis, command_m, forward_now, 0.0, None))
+                Some(self.finish(now, axis, command_m, forward_now, 0.0, None))
             }
         }
     }
 
     /// Tracking law: returns the commanded forward coordinate and the reference's velocity.
-    fn tracking_command(&mut self, now_s: f64, dt: f64, forward_now: f64) -> Option<(f64, f64)> {
-        let target = self.clamped_target(now_s);
-        let (wall_m, _) = self.wall.wall_m(now_s)?;
+    fn tracking_command(
+        &mut self,
+        now: Instant,
+        dt_s: f64,
+        forward_now: f64,
+    ) -> Option<(f64, f64)> {
+        let target = self.clamped_target(now);
+        let (wall_m, _) = self.wall.wall_m(now)?;
         let desired_m = wall_m - target.distance_m;
         // Target distance growing = moving away from the wall = forward coordinate shrinking.
         let feedforward_m_s = -target.rate_m_s;
@@ -443,12 +454,12 @@ impl WallHoldController {
         let reference_rate = (feedforward_m_s
             + self.config.reference_gain_per_s * (desired_m - reference_m))
             .clamp(-v_max, v_max);
-        let reference_m = reference_m + reference_rate * dt;
+        let reference_m = reference_m + reference_rate * dt_s;
         self.reference_m = Some(reference_m);
         let error_m = reference_m - forward_now;
         if error_m.abs() < self.config.integral_band_m {
             let limit = self.config.integral_limit_m;
-            self.integral_m = (self.integral_m + self.config.integral_gain_per_s * error_m * dt)
+            self.integral_m = (self.integral_m + self.config.integral_gain_per_s * error_m * dt_s)
                 .clamp(-limit, limit);
         }
         Some((reference_m + self.integral_m, reference_rate))
@@ -456,7 +467,7 @@ impl WallHoldController {
 
     fn hold_setpoint(
         &mut self,
-        now_s: f64,
+        now: Instant,
         axis: Axis,
         reason: HoldReason,
         forward_now: f64,
@@ -464,13 +475,13 @@ impl WallHoldController {
         let hold_point_m = match self.hold {
             Some((old, point)) => {
                 if old != reason {
-                    self.push(now_s, ControlEvent::HoldEntered(reason));
+                    self.push(now, ControlEvent::HoldEntered(reason));
                     self.hold = Some((reason, point));
                 }
                 point
             }
             None => {
-                self.push(now_s, ControlEvent::HoldEntered(reason));
+                self.push(now, ControlEvent::HoldEntered(reason));
                 self.hold = Some((reason, forward_now));
                 self.hold_changed = true;
                 forward_now
@@ -479,10 +490,10 @@ impl WallHoldController {
         self.reference_m = None;
         // A hold never moves towards the wall: hold where we are or back off.
         let point_m = hold_point_m.min(forward_now);
-        self.finish(now_s, axis, point_m, forward_now, 0.0, Some(reason))
+        self.finish(now, axis, point_m, forward_now, 0.0, Some(reason))
     }
 
-    fn clamped_target(&mut self, now_s: f64) -> Target {
+    fn clamped_target(&mut self, now: Instant) -> Target {
         let target = self.target.or_else(|| self.accepted.map(|a| Target::hold_at(a.distance_m)));
         let target = target.unwrap_or(Target::hold_at(self.config.min_distance_m));
         let limit_m = self.config.min_distance_m;
@@ -490,7 +501,7 @@ impl WallHoldController {
             if !self.clamped_target {
                 self.clamped_target = true;
                 let requested_m = target.distance_m;
-                self.push(now_s, ControlEvent::TargetClamped { requested_m, limit_m });
+                self.push(now, ControlEvent::TargetClamped { requested_m, limit_m });
             }
             return Target::hold_at(limit_m);
         }
@@ -504,9 +515,9 @@ impl WallHoldController {
     /// The wall coordinate the safety layer trusts: the nearer of the gated wall filter and the
     /// last accepted raw measurement, for both laws (the paper law flies on raw estimates, but a
     /// confident outlier must not move its minimum-distance limit beyond the gated wall).
-    fn safe_wall_m(&self, now_s: f64) -> Option<f64> {
+    fn safe_wall_m(&self, now: Instant) -> Option<f64> {
         let raw = self.raw_wall_m();
-        match (raw, self.wall.wall_m(now_s).map(|(w, _)| w)) {
+        match (raw, self.wall.wall_m(now).map(|(w, _)| w)) {
             (Some(a), Some(b)) => Some(a.min(b)),
             (a, b) => a.or(b),
         }
@@ -519,9 +530,9 @@ impl WallHoldController {
 
     /// The wall the setpoint's commanded distance is reported against: the one the law flies on
     /// (tracking: the nearer of filter and raw; paper: the raw estimate).
-    fn reported_wall_m(&self, now_s: f64) -> Option<f64> {
+    fn reported_wall_m(&self, now: Instant) -> Option<f64> {
         match self.config.law {
-            ControlLaw::Tracking => self.safe_wall_m(now_s),
+            ControlLaw::Tracking => self.safe_wall_m(now),
             ControlLaw::Paper => self.raw_wall_m(),
         }
     }
@@ -529,7 +540,7 @@ impl WallHoldController {
     /// The safety layer: minimum wall distance, step and speed limits; then the output conversion.
     fn finish(
         &mut self,
-        now_s: f64,
+        now: Instant,
         axis: Axis,
         command_m: f64,
         forward_now: f64,
@@ -538,7 +549,7 @@ impl WallHoldController {
     ) -> Setpoint {
         self.hold_changed = false;
         let mut command_m = command_m;
-        let wall_m = self.safe_wall_m(now_s);
+        let wall_m = self.safe_wall_m(now);
         if let Some(wall_m) = wall_m {
             let limit_m = wall_m - self.config.min_distance_m;
             if command_m > limit_m {
@@ -547,7 +558,7 @@ impl WallHoldController {
                     let requested_distance_m = wall_m - command_m;
                     let limit_m = self.config.min_distance_m;
                     self.push(
-                        now_s,
+                        now,
                         ControlEvent::MinDistanceClamped { requested_distance_m, limit_m },
                     );
                 }
@@ -563,7 +574,7 @@ impl WallHoldController {
             if !self.clamped_step {
                 self.clamped_step = true;
                 self.push(
-                    now_s,
+                    now,
                     ControlEvent::StepLimited { requested_m: step_m, limit_m: max_step_m },
                 );
             }
@@ -571,11 +582,11 @@ impl WallHoldController {
         } else {
             self.clamped_step = false;
         }
-        let commanded_distance_m = self.reported_wall_m(now_s).map(|w| w - command_m);
+        let commanded_distance_m = self.reported_wall_m(now).map(|w| w - command_m);
         let kind = match self.config.output {
             OutputKind::Position => {
                 let target_ned_m = axis.point(command_m);
-                let now_ned = self.position_ned_now(now_s);
+                let now_ned = self.position_ned_now(now);
                 let delta = [
                     target_ned_m[0] - now_ned[0],
                     target_ned_m[1] - now_ned[1],
@@ -591,7 +602,7 @@ impl WallHoldController {
                     if !self.clamped_speed {
                         self.clamped_speed = true;
                         self.push(
-                            now_s,
+                            now,
                             ControlEvent::SpeedLimited {
                                 requested_m_s: requested,
                                 limit_m_s: limit,
@@ -623,28 +634,30 @@ impl WallHoldController {
         self.axis = Some(axis);
     }
 
-    fn position_ned_now(&self, now_s: f64) -> [f64; 3] {
+    fn position_ned_now(&self, now: Instant) -> [f64; 3] {
         let Some(p) = self.position else { return [0.0; 3] };
-        let dt = (now_s - p.at_s).clamp(0.0, MAX_EXTRAPOLATION_S);
+        let dt_s = (now - p.at).min(MAX_EXTRAPOLATION).as_secs_f64();
         let mut ned = p.fix.position_ned_m;
         for (x, v) in ned.iter_mut().zip(p.fix.velocity_ned_m_s) {
-            *x += v * dt;
+            *x += v * dt_s;
         }
         ned
     }
 
-    fn forward_now(&self, now_s: f64) -> Option<f64> {
+    fn forward_now(&self, now: Instant) -> Option<f64> {
         self.position?;
-        Some(self.axis?.forward(self.position_ned_now(now_s)))
+        Some(self.axis?.forward(self.position_ned_now(now)))
     }
 
-    /// Odometry forward coordinate at `at_s`, interpolated from the history.
-    fn forward_at(&self, at_s: f64) -> Option<f64> {
-        let mut prev: Option<(f64, f64)> = None;
+    /// Odometry forward coordinate at `at`, interpolated from the history.
+    fn forward_at(&self, at: Instant) -> Option<f64> {
+        let mut prev: Option<(Instant, f64)> = None;
         for &(t, f) in &self.history {
-            if t >= at_s {
+            if t >= at {
                 return Some(match prev {
-                    Some((t0, f0)) if t > t0 => f0 + (f - f0) * (at_s - t0) / (t - t0),
+                    Some((t0, f0)) if t > t0 => {
+                        f0 + (f - f0) * (at - t0).as_secs_f64() / (t - t0).as_secs_f64()
+                    }
                     _ => f,
                 });
             }
@@ -653,8 +666,8 @@ impl WallHoldController {
         prev.map(|(_, f)| f)
     }
 
-    fn push(&mut self, at_s: f64, event: ControlEvent) {
-        let timed = TimedEvent { at_s, event };
+    fn push(&mut self, at: Instant, event: ControlEvent) {
+        let timed = TimedEvent { at, event };
         timed.log();
         if self.events.len() >= MAX_QUEUED_EVENTS {
             self.events.pop_front();

@@ -9,7 +9,8 @@ use propsonar_control::mission::metrics::mission_metrics;
 use propsonar_control::mission::segments::{MAX_LEVELS, MAX_MISSION_S};
 use propsonar_control::mission::Mission;
 use propsonar_control::{
-    ControllerConfig, LocalPosition, RangeSample, SetpointKind, VehicleStatus, WallHoldController,
+    ControllerConfig, Instant, LocalPosition, RangeSample, SetpointKind, VehicleStatus,
+    WallHoldController,
 };
 
 const EXTREMES: [f64; 9] =
@@ -125,21 +126,29 @@ fn config_case(field: &str, value: f64) {
     fly_a_little(&mut c);
 }
 
+/// `t_s` seconds on the test's virtual clock.
+fn at(t_s: f64) -> Instant {
+    Instant::from_secs_f64(t_s)
+}
+
 fn fly_a_little(c: &mut WallHoldController) {
     let mut north = 2.8;
-    c.handle_attitude(0.0, 0.0);
+    c.handle_attitude(at(0.0), 0.0);
     for i in 0..200 {
         let t = f64::from(i) * 0.05;
         c.handle_position(
-            t,
+            at(t),
             LocalPosition { position_ned_m: [north, 0.0, -1.0], velocity_ned_m_s: [0.0; 3] },
         );
-        c.handle_range(t, RangeSample { distance_m: 3.0 - north, quality: 90, variance_m2: None });
+        c.handle_range(
+            at(t),
+            RangeSample { distance_m: 3.0 - north, quality: 90, variance_m2: None },
+        );
         if i == 2 {
-            c.start(t);
+            c.start(at(t));
         }
-        c.handle_status(t, VehicleStatus { armed: true, companion_mode: i > 10 });
-        if let Some(sp) = c.poll_setpoint(t) {
+        c.handle_status(at(t), VehicleStatus { armed: true, companion_mode: i > 10 });
+        if let Some(sp) = c.poll_setpoint(at(t)) {
             match sp.kind {
                 SetpointKind::Position { body_offset_m, target_ned_m } => {
                     assert!(

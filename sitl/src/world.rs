@@ -21,7 +21,7 @@ use propsonar_autopilot::modes::Flavour;
 use propsonar_autopilot::session::{ForeignCounters, ReleaseStatus, SessionConfig};
 use propsonar_control::mission::{LogRow, Mission, MissionMetrics, RunnerState};
 use propsonar_control::Implausible;
-use propsonar_control::{ConfigError, ControlEvent, ControllerConfig, TimedEvent};
+use propsonar_control::{ConfigError, ControlEvent, ControllerConfig, Instant, TimedEvent};
 use propsonar_dialect::propsonar::{
     MavAutopilot, MavDistanceSensor, MavMessage, MavModeFlag, MavSensorOrientation, MavState,
     MavType, DISTANCE_SENSOR_DATA, HEARTBEAT_DATA,
@@ -371,7 +371,7 @@ pub fn run_world_with(
             let speed = autopilot.vehicle().speed_m_s();
             let reading = slot.sensor.measure(t0, now, &|t| track.at(t), speed);
             if config.keep_delay_bins > 0 {
-                let mt = companion.runner().mission_time_s(now);
+                let mt = companion.runner().mission_time_s(Instant::from_secs_f64(now));
                 if mt >= 0.0 && mt.is_finite() {
                     if let Some(mut series) = slot.sensor.delay_series() {
                         series.truncate(config.keep_delay_bins);
@@ -445,7 +445,10 @@ pub fn run_world_with(
         simulated_s: now,
         setpoints_sent: companion.session().sent_setpoints(),
         min_commanded_true_distance_m: min_commanded_true,
-        plausibility_peak: runner.controller().plausibility_peak(),
+        plausibility_peak: {
+            let (ratio, at) = runner.controller().plausibility_peak();
+            (ratio, at.map_or(f64::NAN, Instant::as_secs_f64))
+        },
         implausible: runner.controller().implausible(),
         foreign: companion.session().foreign(),
         release: companion.session().release_status(),
@@ -567,9 +570,9 @@ mod tests {
             let r = run_world_with(&cfg, &spoofed, None, |_| {}).expect("run");
             let verdict = r.implausible.expect("the creep is declared implausible");
             assert!(
-                verdict.at_s - 6.0 <= 1.0,
+                verdict.at.as_secs_f64() - 6.0 <= 1.0,
                 "{flavour}: caught after {:.2} s",
-                verdict.at_s - 6.0
+                verdict.at.as_secs_f64() - 6.0
             );
             assert_eq!(
                 r.count_events(|e| matches!(e, ControlEvent::SensorImplausible { .. })),

@@ -3,6 +3,8 @@
 //!
 //! Mission time 0 is the moment the controller engages (autopilot armed and in GUIDED/OFFBOARD).
 
+use propsonar_time::Instant;
+
 use crate::{
     ConfigError, ControllerConfig, DisengageReason, EngageState, HoldReason, LocalPosition,
     RangeSample, Setpoint, Target, VehicleStatus, WallHoldController,
@@ -30,7 +32,7 @@ pub enum RunnerState {
 pub struct MissionRunner {
     mission: Mission,
     controller: WallHoldController,
-    engaged_at_s: Option<f64>,
+    engaged_at: Option<Instant>,
     state: RunnerState,
     last_range: Option<RangeSample>,
     last_rangefinder_m: Option<f64>,
@@ -63,7 +65,7 @@ impl MissionRunner {
         Ok(MissionRunner {
             mission,
             controller: WallHoldController::new(config)?,
-            engaged_at_s: None,
+            engaged_at: None,
             state: RunnerState::Engaging,
             last_range: None,
             last_rangefinder_m: None,
@@ -88,50 +90,50 @@ impl MissionRunner {
     }
 
     /// Starts engaging (the controller primes until the autopilot hands over).
-    pub fn start(&mut self, now_s: f64) {
+    pub fn start(&mut self, now: Instant) {
         self.controller.set_target(Target::hold_at(self.mission.initial_distance_m()));
-        self.controller.start(now_s);
+        self.controller.start(now);
     }
 
-    /// Mission time at `now_s` (negative before engagement).
-    pub fn mission_time_s(&self, now_s: f64) -> f64 {
-        self.engaged_at_s.map_or(f64::NEG_INFINITY, |t0| now_s - t0)
+    /// Mission time at `now` (s; minus infinity before engagement).
+    pub fn mission_time_s(&self, now: Instant) -> f64 {
+        self.engaged_at.map_or(f64::NEG_INFINITY, |t0| (now - t0).as_secs_f64())
     }
 
     /// The feedback sensor's estimate.
-    pub fn handle_range(&mut self, now_s: f64, sample: RangeSample) {
+    pub fn handle_range(&mut self, now: Instant, sample: RangeSample) {
         self.last_range = Some(sample);
-        self.controller.handle_range(now_s, sample);
+        self.controller.handle_range(now, sample);
     }
 
     /// A reference-only rangefinder reading (logged, judged by the metrics when there is no truth).
-    pub fn handle_rangefinder(&mut self, _now_s: f64, distance_m: f64) {
+    pub fn handle_rangefinder(&mut self, _now: Instant, distance_m: f64) {
         self.last_rangefinder_m = Some(distance_m);
     }
 
-    pub fn handle_position(&mut self, now_s: f64, fix: LocalPosition) {
-        self.controller.handle_position(now_s, fix);
+    pub fn handle_position(&mut self, now: Instant, fix: LocalPosition) {
+        self.controller.handle_position(now, fix);
     }
 
-    pub fn handle_attitude(&mut self, now_s: f64, yaw_rad: f64) {
-        self.controller.handle_attitude(now_s, yaw_rad);
+    pub fn handle_attitude(&mut self, now: Instant, yaw_rad: f64) {
+        self.controller.handle_attitude(now, yaw_rad);
     }
 
-    pub fn handle_status(&mut self, now_s: f64, status: VehicleStatus) {
-        self.controller.handle_status(now_s, status);
-        self.update_state(now_s);
+    pub fn handle_status(&mut self, now: Instant, status: VehicleStatus) {
+        self.controller.handle_status(now, status);
+        self.update_state(now);
     }
 
-    fn update_state(&mut self, now_s: f64) {
+    fn update_state(&mut self, now: Instant) {
         match (self.state, self.controller.state()) {
             (RunnerState::Engaging, EngageState::Active) => {
-                self.engaged_at_s = Some(now_s);
+                self.engaged_at = Some(now);
                 self.state = RunnerState::Running;
-                tracing::info!(t_s = now_s, mission = %self.mission.name, "mission started");
+                tracing::info!(t_s = now.as_secs_f64(), mission = %self.mission.name, "mission started");
             }
             (RunnerState::Engaging | RunnerState::Running, EngageState::Disengaged(reason)) => {
                 self.state = RunnerState::Aborted(reason);
-                tracing::warn!(t_s = now_s, ?reason, mission = %self.mission.name, "mission aborted");
+                tracing::warn!(t_s = now.as_secs_f64(), ?reason, mission = %self.mission.name, "mission aborted");
             }
             _ => {}
         }
@@ -139,13 +141,13 @@ impl MissionRunner {
 
     /// One control tick: sets the target, polls the controller, logs. `truth_m` is the true wall
     /// distance when the caller knows it (simulation).
-    pub fn tick(&mut self, now_s: f64, truth_m: Option<f64>) -> Option<Setpoint> {
-        self.update_state(now_s);
-        let t = self.mission_time_s(now_s);
+    pub fn tick(&mut self, now: Instant, truth_m: Option<f64>) -> Option<Setpoint> {
+        self.update_state(now);
+        let t = self.mission_time_s(now);
         if self.state == RunnerState::Running && t >= self.mission.duration_s() {
             self.state = RunnerState::Finished;
-            self.controller.stop(now_s);
-            tracing::info!(t_s = now_s, mission = %self.mission.name, "mission finished");
+            self.controller.stop(now);
+            tracing::info!(t_s = now.as_secs_f64(), mission = %self.mission.name, "mission finished");
         }
         let target = if self.state == RunnerState::Running {
             self.mission.target_at(t)
@@ -155,7 +157,7 @@ impl MissionRunner {
         if self.state == RunnerState::Running || self.state == RunnerState::Engaging {
             self.controller.set_target(target);
         }
-        let setpoint = self.controller.poll_setpoint(now_s);
+        let setpoint = self.controller.poll_setpoint(now);
         if matches!(self.state, RunnerState::Engaging | RunnerState::Running) {
             let mode = match (self.controller.state(), setpoint.and_then(|s| s.hold)) {
                 (_, Some(reason)) => hold_name(reason),
@@ -201,32 +203,33 @@ mod tests {
         let wall = 1.0;
         let mut north = 0.8;
         let mut target = north;
-        r.handle_attitude(0.0, 0.0);
+        r.handle_attitude(Instant::ZERO, 0.0);
         r.handle_position(
-            0.0,
+            Instant::ZERO,
             LocalPosition { position_ned_m: [north, 0.0, -1.0], velocity_ned_m_s: [0.0; 3] },
         );
-        r.start(0.0);
+        r.start(Instant::ZERO);
         let dt = 0.05;
         let mut now = 0.0;
         while now < 15.0 && !matches!(r.state(), RunnerState::Finished) {
             now += dt;
             let v = (target - north) / 0.5;
             north += v * dt;
+            let at = Instant::from_secs_f64(now);
             r.handle_position(
-                now,
+                at,
                 LocalPosition {
                     position_ned_m: [north, 0.0, -1.0],
                     velocity_ned_m_s: [v, 0.0, 0.0],
                 },
             );
             r.handle_range(
-                now,
+                at,
                 RangeSample { distance_m: wall - north, quality: 90, variance_m2: None },
             );
             // the autopilot hands over after 1 s
-            r.handle_status(now, VehicleStatus { armed: true, companion_mode: now > 1.0 });
-            if let Some(sp) = r.tick(now, Some(wall - north)) {
+            r.handle_status(at, VehicleStatus { armed: true, companion_mode: now > 1.0 });
+            if let Some(sp) = r.tick(at, Some(wall - north)) {
                 if let SetpointKind::Position { body_offset_m, .. } = sp.kind {
                     target = north + body_offset_m[0];
                 }

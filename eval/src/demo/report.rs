@@ -552,7 +552,10 @@ mod tests {
                         },
                         events: events
                             .into_iter()
-                            .map(|event| TimedEvent { at_s: 1.0, event })
+                            .map(|event| TimedEvent {
+                                at: propsonar_control::Instant::from_millis(1_000),
+                                event,
+                            })
                             .collect(),
                         counters: Default::default(),
                         min_true_distance_m: 0.09 + 0.001 * k,
