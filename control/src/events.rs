@@ -100,3 +100,29 @@ impl TimedEvent {
         }
     }
 }
+
+/// Events kept for polling before the oldest are dropped (they are logged either way).
+const MAX_QUEUED_EVENTS: usize = 4096;
+
+/// The controller's event queue: every part of the controller pushes into it, the caller polls.
+#[derive(Debug, Default)]
+pub(crate) struct EventQueue {
+    events: std::collections::VecDeque<TimedEvent>,
+}
+
+impl EventQueue {
+    /// Logs `event` and queues it, dropping the oldest when full.
+    pub(crate) fn push(&mut self, at: Instant, event: ControlEvent) {
+        let timed = TimedEvent { at, event };
+        timed.log();
+        if self.events.len() >= MAX_QUEUED_EVENTS {
+            self.events.pop_front();
+        }
+        self.events.push_back(timed);
+    }
+
+    /// The oldest queued event.
+    pub(crate) fn pop(&mut self) -> Option<TimedEvent> {
+        self.events.pop_front()
+    }
+}
