@@ -29,6 +29,13 @@ fn range(distance_m: f64) -> RangeSample {
     RangeSample { distance_m, quality: 90, variance_m2: None }
 }
 
+/// One control period at `t_s`: a position fix at `north_m`, an estimate of `distance_m`, a poll.
+fn feed(c: &mut WallHoldController, t_s: f64, north_m: f64, distance_m: f64) -> Option<Setpoint> {
+    c.handle_position(at(t_s), fix(north_m, 0.0));
+    c.handle_range(at(t_s), range(distance_m));
+    c.poll_setpoint(at(t_s))
+}
+
 fn events(c: &mut WallHoldController) -> Vec<ControlEvent> {
     std::iter::from_fn(|| c.poll_event()).map(|e| e.event).collect()
 }
@@ -119,10 +126,7 @@ fn backs_off_when_the_wall_turns_out_closer_than_the_minimum() {
     c.set_target(Target::hold_at(0.1));
     // The sensor says 50 mm: inside the 80 mm minimum. Every setpoint must move away.
     for i in 0..40 {
-        let t = f64::from(i) * DT_S;
-        c.handle_position(at(t), fix(0.9, 0.0));
-        c.handle_range(at(t), range(0.05));
-        if let Some(sp) = c.poll_setpoint(at(t)) {
+        if let Some(sp) = feed(&mut c, f64::from(i) * DT_S, 0.9, 0.05) {
             if sp.hold.is_none() {
                 assert!(offset(&sp) < 0.0, "moved towards the wall: {sp:?}");
                 let d = sp.commanded_distance_m.expect("wall known");
@@ -199,10 +203,7 @@ fn speed_limit_bounds_velocity_setpoints() {
     let mut c = active(config, 0.0);
     c.set_target(Target { distance_m: 0.1, rate_m_s: -5.0 });
     for i in 0..20 {
-        let t = f64::from(i) * DT_S;
-        c.handle_position(at(t), fix(0.0, 0.0));
-        c.handle_range(at(t), range(0.9));
-        let sp = c.poll_setpoint(at(t)).expect("setpoint");
+        let sp = feed(&mut c, f64::from(i) * DT_S, 0.0, 0.9).expect("setpoint");
         if let SetpointKind::Velocity { forward_m_s, .. } = sp.kind {
             assert!(forward_m_s.abs() <= v_max + 1e-12, "{forward_m_s} m/s");
         }
@@ -261,10 +262,7 @@ fn innovation_gate_keeps_an_outlier_from_moving_the_command() {
     let mut gated = active(ControllerConfig::default(), 0.8);
     gated.set_target(Target::hold_at(0.2));
     for i in 0..40 {
-        let t = f64::from(i) * DT_S;
-        gated.handle_position(at(t), fix(0.8, 0.0));
-        gated.handle_range(at(t), range(0.2));
-        gated.poll_setpoint(at(t));
+        feed(&mut gated, f64::from(i) * DT_S, 0.8, 0.2);
     }
     let t = 40.0 * DT_S;
     gated.handle_position(at(t), fix(0.8, 0.0));

@@ -250,7 +250,7 @@ impl WallHoldController {
         hold: Option<HoldReason>,
     ) -> Setpoint {
         let safe_wall_m = self.wall.safe_wall_m(now);
-        let limited = self.safety.limit_position(
+        let (command_m, feedforward_m_s) = self.safety.limit_position(
             now,
             command_m,
             forward_now,
@@ -258,7 +258,6 @@ impl WallHoldController {
             safe_wall_m,
             &mut self.events,
         );
-        let command_m = limited.command_m;
         let commanded_distance_m = self.wall.reported_wall_m(now).map(|w| w - command_m);
         let kind = match self.config.output {
             OutputKind::Position => {
@@ -272,8 +271,8 @@ impl WallHoldController {
                 SetpointKind::Position { body_offset_m: axis.body_from_ned(delta), target_ned_m }
             }
             OutputKind::Velocity => {
-                let requested_m_s = self.config.velocity_gain_per_s * (command_m - forward_now)
-                    + limited.feedforward_m_s;
+                let requested_m_s =
+                    self.config.velocity_gain_per_s * (command_m - forward_now) + feedforward_m_s;
                 let forward_m_s = self.safety.limit_speed(now, requested_m_s, &mut self.events);
                 let velocity_ned_m_s = [forward_m_s * axis.cos, forward_m_s * axis.sin, 0.0];
                 SetpointKind::Velocity { forward_m_s, velocity_ned_m_s }

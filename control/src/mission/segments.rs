@@ -106,6 +106,20 @@ pub struct StepWindow {
 /// Two target changes closer than this are the same level (m).
 const LEVEL_EPSILON_M: f64 = 1e-4;
 
+impl StepWindow {
+    /// The window of a level `to_m` held for `duration_s` from `start_s`, if it differs from the
+    /// level `from` before it (none before the first level).
+    fn change(from: Option<f64>, to_m: f64, start_s: f64, duration_s: f64) -> Option<StepWindow> {
+        let from_m = from?;
+        ((to_m - from_m).abs() > LEVEL_EPSILON_M).then_some(StepWindow {
+            start_s,
+            end_s: start_s + duration_s,
+            from_m,
+            to_m,
+        })
+    }
+}
+
 impl Segment {
     pub fn duration_s(&self) -> f64 {
         match *self {
@@ -308,31 +322,13 @@ impl Mission {
                     for k in 0..half_periods {
                         let t0 = start + f64::from(k) * half_period_s;
                         let level = s.target_at(f64::from(k) * half_period_s).distance_m;
-                        if let Some(from) = previous {
-                            if (level - from).abs() > LEVEL_EPSILON_M {
-                                out.push(StepWindow {
-                                    start_s: t0,
-                                    end_s: t0 + half_period_s,
-                                    from_m: from,
-                                    to_m: level,
-                                });
-                            }
-                        }
+                        out.extend(StepWindow::change(previous, level, t0, half_period_s));
                         previous = Some(level);
                     }
                 }
                 Segment::Hold { distance_m, duration_s }
                 | Segment::Step { distance_m, duration_s } => {
-                    if let Some(from) = previous {
-                        if (distance_m - from).abs() > LEVEL_EPSILON_M {
-                            out.push(StepWindow {
-                                start_s: start,
-                                end_s: start + duration_s,
-                                from_m: from,
-                                to_m: distance_m,
-                            });
-                        }
-                    }
+                    out.extend(StepWindow::change(previous, distance_m, start, duration_s));
                     previous = Some(distance_m);
                 }
                 Segment::Sine { .. } | Segment::Ramp { .. } => {

@@ -56,6 +56,7 @@ impl Axis {
 /// A LOCAL_POSITION_NED and when it arrived.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct PositionFix {
+    /// Arrival on the caller's clock.
     pub(crate) at: Instant,
     pub(crate) fix: LocalPosition,
 }

@@ -22,14 +22,6 @@ pub(crate) struct HoldInputs {
     pub(crate) wall_known: bool,
 }
 
-/// A command after the minimum-distance and step limits.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Limited {
-    pub(crate) command_m: f64,
-    /// Feed-forward, cut to "not towards the wall" when the minimum distance clamped.
-    pub(crate) feedforward_m_s: f64,
-}
-
 /// Limits, the current hold, and which clamps are active (their events fire on entry only).
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct SafetyLayer {
@@ -153,7 +145,9 @@ impl SafetyLayer {
     }
 
     /// The minimum wall distance (against `safe_wall_m`, the nearest wall believed) and the step
-    /// limit from the vehicle's forward coordinate. Every setpoint passes here.
+    /// limit from the vehicle's forward coordinate. Every setpoint passes here. Returns the command
+    /// (m) and the feed-forward (m/s), cut to "not towards the wall" when the minimum distance
+    /// clamped.
     pub(crate) fn limit_position(
         &mut self,
         now: Instant,
@@ -162,7 +156,7 @@ impl SafetyLayer {
         feedforward_m_s: f64,
         safe_wall_m: Option<f64>,
         events: &mut EventQueue,
-    ) -> Limited {
+    ) -> (f64, f64) {
         self.hold_changed = false;
         let (mut command_m, mut feedforward_m_s) = (command_m, feedforward_m_s);
         if let Some(wall_m) = safe_wall_m {
@@ -197,7 +191,7 @@ impl SafetyLayer {
         } else {
             self.clamped_step = false;
         }
-        Limited { command_m, feedforward_m_s }
+        (command_m, feedforward_m_s)
     }
 
     /// The speed limit on a velocity command (m/s).
@@ -297,11 +291,12 @@ mod tests {
         let t = s.clamp_target(now, Target { distance_m: 0.3, rate_m_s: f64::NAN }, &mut events);
         assert_eq!(t, Target::hold_at(0.3));
         // wall at 1.0: a command to 0.99 is moved back to 1.0 - min, feed-forward cut
-        let l = s.limit_position(now, 0.99, 0.9, 0.05, Some(1.0), &mut events);
-        assert!((l.command_m - (1.0 - min_m)).abs() < 1e-12 && l.feedforward_m_s == 0.0, "{l:?}");
+        let (command_m, feedforward_m_s) =
+            s.limit_position(now, 0.99, 0.9, 0.05, Some(1.0), &mut events);
+        assert!((command_m - (1.0 - min_m)).abs() < 1e-12 && feedforward_m_s == 0.0);
         s.limit_position(now, 0.99, 0.9, 0.05, Some(1.0), &mut events);
         let l = s.limit_position(now, -1.0, 0.0, -0.05, None, &mut events);
-        assert_eq!(l, Limited { command_m: -step_m, feedforward_m_s: -0.05 });
+        assert_eq!(l, (-step_m, -0.05));
         assert_eq!(s.limit_speed(now, -1.0, &mut events), -v_max);
         assert_eq!(s.limit_speed(now, -1.0, &mut events), -v_max);
         assert_eq!(s.limit_speed(now, 0.01, &mut events), 0.01);
