@@ -13,6 +13,11 @@ use propsonar_control::{ConfigError, ControllerConfig};
 
 use propsonar_control::mission::runner::{MissionRunner, RunnerState};
 use propsonar_control::mission::segments::Mission;
+use propsonar_router::node::{Duration, Instant, Node, Periodic, Sender};
+
+/// The control tick period (20 Hz, above PX4's 10 Hz setpoint streaming need): the companion's
+/// own timer ([`Node::poll_timeout`]).
+pub const CONTROL_PERIOD: Duration = Duration::from_millis(50);
 
 /// Which DISTANCE_SENSOR feeds the controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -35,6 +40,9 @@ pub struct CompanionCore {
     started: bool,
     released: bool,
     implausible_reported: bool,
+    ticks: Periodic,
+    /// A first control tick off the [`CONTROL_PERIOD`] grid (see [`CompanionCore::first_tick_at`]).
+    first_tick: Option<Instant>,
 }
 
 impl CompanionCore {
@@ -53,6 +61,8 @@ impl CompanionCore {
             started: false,
             released: false,
             implausible_reported: false,
+            ticks: Periodic::new(Instant::ZERO, CONTROL_PERIOD),
+            first_tick: None,
         })
     }
 
@@ -166,6 +176,34 @@ impl CompanionCore {
         self.session.poll_transmit()
     }
 
+    /// Takes the first control tick at `at` instead of the epoch; later ticks stay on the
+    /// [`CONTROL_PERIOD`] grid from the epoch (the virtual world's first step is one step in).
+    pub fn first_tick_at(&mut self, at: Instant) {
+        self.first_tick = Some(at);
+    }
+
+    /// When the next control tick is due.
+    pub fn next_tick(&self) -> Instant {
+        self.first_tick.unwrap_or(self.ticks.next())
+    }
+
+    /// The control tick if due at `now` (true when it ran), with the true wall distance if known.
+    pub fn handle_tick(&mut self, now: Instant, truth_m: Option<f64>) -> bool {
+        if let Some(first) = self.first_tick {
+            if now < first {
+                return false;
+            }
+            self.first_tick = None;
+            while self.ticks.next() <= now {
+                self.ticks.fire(now);
+            }
+        } else if !self.ticks.fire(now) {
+            return false;
+        }
+        self.tick(now.as_secs_f64(), truth_m);
+        true
+    }
+
     /// Tells the ground station once when the controller declares its sensor implausible.
     fn report_implausible(&mut self, _now_s: f64) {
         if self.implausible_reported {
@@ -183,19 +221,23 @@ impl CompanionCore {
     }
 }
 
-impl propsonar_router::node::Component for CompanionCore {
-    fn handle_message(&mut self, now_s: f64, header: &MavHeader, message: &MavMessage) {
-        CompanionCore::handle_message(self, now_s, header, message);
+impl Node for CompanionCore {
+    fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
+        CompanionCore::handle_message(self, now.as_secs_f64(), header, message);
     }
 
-    fn tick(&mut self, now_s: f64) {
-        CompanionCore::tick(self, now_s, None);
-    }
-
-    fn poll_transmit(&mut self) -> Option<((u8, u8), MavMessage)> {
+    fn poll_transmit(&mut self) -> Option<(Sender, MavMessage)> {
         let c = self.session.config();
         let id = (c.system_id, c.component_id);
         self.session.poll_transmit().map(|m| (id, m))
+    }
+
+    fn poll_timeout(&self) -> Option<Instant> {
+        Some(self.next_tick())
+    }
+
+    fn handle_timeout(&mut self, now: Instant) {
+        self.handle_tick(now, None);
     }
 
     fn done(&self) -> bool {

@@ -1,6 +1,6 @@
-//! The SITL components as router peers: the mock autopilot with its vehicle and sensors
-//! (`SitlNode`), and the sensor alone following a real autopilot (`SensorOnlyNode`), which asks
-//! that autopilot for its position and attitude and says so when they do not come.
+//! The SITL nodes ([`Node`]s of the router's drivers): the mock autopilot with its vehicle
+//! (`SitlNode`), the simulated sensors (`SensorBank`), and the sensor alone following a real
+//! autopilot (`SensorOnlyNode`), which asks that autopilot for its position and attitude.
 
 use propsonar_dialect::propsonar::{MavCmd, MavMessage, COMMAND_LONG_DATA, SIM_STATE_DATA};
 use propsonar_dialect::MavHeader;
@@ -9,31 +9,68 @@ use propsonar_dialect::MessageData;
 use super::mock_autopilot::MockAutopilot;
 use super::sensor::WallSensor;
 use super::true_state::{TrueFix, TrueState, TruthSource};
+use super::vehicle::Guidance;
+use super::wall_truth::WallTruth;
 use super::world::{ACOUSTIC_COMPONENT_ID, RANGEFINDER_COMPONENT_ID};
 use propsonar_autopilot::modes::Flavour;
 use propsonar_autopilot::session::STREAM_RATE_HZ;
 use propsonar_autopilot::streams::{StreamRequester, ATTITUDE_ID, LOCAL_POSITION_NED_ID};
-use propsonar_router::node::Component;
+use propsonar_router::node::{Duration, Instant, Node, Outbox, Periodic, Sender};
+
+/// The simulation step (5 ms): the mock autopilot's message timing and the sensors' sampling run
+/// on it (physics steps finer inside the autopilot); sensor frames (33-46 ms) and streams (50 ms)
+/// stay on time.
+pub const SIM_STEP: Duration = Duration::from_millis(5);
+
+/// Two times closer than this are the same (s): the f64 frame clocks of the sensors.
+const TIME_EPSILON_S: f64 = 1e-9;
 
 /// Warn when no autopilot HEARTBEAT arrived this long after start, and again this often (s).
 const NO_AUTOPILOT_WARN_S: f64 = 3.0;
+const NO_AUTOPILOT_REWARN_S: f64 = 10.0;
 
 /// Wall readings are invalid beyond this heading error from the wall normal (rad): the sensor's
 /// beam no longer meets the wall near the normal (60 degrees).
 const MAX_WALL_INCIDENCE_RAD: f64 = std::f64::consts::FRAC_PI_3;
 
-/// A sensor and its timing.
+/// A sensor and its frame clock (f64 seconds: a sensor's own sample clock, whatever the step).
 #[derive(Debug)]
 pub struct SensorSlot {
     pub sensor: Box<dyn WallSensor>,
     pub component_id: u8,
     next_due_s: f64,
     frame_start_s: f64,
+    /// Keep this many lag bins of every delay series (0: none), with (time s, true distance m).
+    keep_delay_bins: usize,
+    delay_series: Vec<(f64, f64, Vec<f32>)>,
 }
 
 impl SensorSlot {
     pub fn new(sensor: Box<dyn WallSensor>, component_id: u8) -> Self {
-        SensorSlot { sensor, component_id, next_due_s: 0.0, frame_start_s: 0.0 }
+        SensorSlot {
+            sensor,
+            component_id,
+            next_due_s: 0.0,
+            frame_start_s: 0.0,
+            keep_delay_bins: 0,
+            delay_series: Vec::new(),
+        }
+    }
+
+    /// Keeps the first `bins` lag bins of every delay series the sensor computes.
+    pub fn keeping_delay_bins(mut self, bins: usize) -> Self {
+        self.keep_delay_bins = bins;
+        self
+    }
+
+    /// The delay series kept: (time s, true distance m, bins).
+    pub fn take_delay_series(&mut self) -> Vec<(f64, f64, Vec<f32>)> {
+        std::mem::take(&mut self.delay_series)
+    }
+
+    /// When the next frame ends (s).
+    fn next_due_s(&self) -> f64 {
+        self.next_due_s
     }
 
     /// The reading(s) due by `now_s` as DISTANCE_SENSOR messages.
@@ -44,7 +81,7 @@ impl SensorSlot {
         speed_m_s: f64,
         out: &mut Vec<MavMessage>,
     ) {
-        while now_s + 1e-9 >= self.next_due_s {
+        while now_s + TIME_EPSILON_S >= self.next_due_s {
             let t0 = self.frame_start_s;
             self.frame_start_s = self.next_due_s;
             self.next_due_s += self.sensor.period_s();
@@ -54,20 +91,106 @@ impl SensorSlot {
             }
             let Some(d_now) = distance(now_s) else { continue };
             let track = |t: f64| distance(t).unwrap_or(d_now);
-            if let Some(r) = self.sensor.measure(t0, now_s, &track, speed_m_s) {
+            let reading = self.sensor.measure(t0, now_s, &track, speed_m_s);
+            if self.keep_delay_bins > 0 {
+                if let Some(mut series) = self.sensor.delay_series() {
+                    series.truncate(self.keep_delay_bins);
+                    self.delay_series.push((now_s, d_now, series));
+                }
+            }
+            if let Some(r) = reading {
                 out.push(self.sensor.message((now_s * 1000.0) as u32, &r));
             }
         }
     }
 }
 
-/// The mock autopilot + rangefinder (+ acoustic sensor), wall `wall_north_m` north of the origin.
+/// The simulated wall sensors of one vehicle as a node: each reads the world's [`WallTruth`] when
+/// its frame is due, sampled on the [`SIM_STEP`] grid, and sends as (vehicle sysid, its compid).
+#[derive(Debug)]
+pub struct SensorBank {
+    pub slots: Vec<SensorSlot>,
+    truth: WallTruth,
+    system_id: u8,
+    outbox: Outbox,
+}
+
+impl SensorBank {
+    pub fn new(slots: Vec<SensorSlot>, truth: WallTruth, system_id: u8) -> Self {
+        SensorBank { slots, truth, system_id, outbox: Outbox::default() }
+    }
+
+    /// Takes the readings due at `now`.
+    fn sample(&mut self, now: Instant) {
+        let now_s = now.as_secs_f64();
+        let truth = &self.truth;
+        let speed = truth.speed_m_s();
+        for slot in &mut self.slots {
+            let mut msgs = Vec::new();
+            slot.poll(now_s, &|t| Some(truth.distance_at_m(t)), speed, &mut msgs);
+            for m in msgs {
+                self.outbox.push((self.system_id, slot.component_id), m);
+            }
+        }
+    }
+}
+
+/// The first [`SIM_STEP`] grid point at which a frame ending at `due_s` is taken.
+fn on_step_grid(due_s: f64) -> Instant {
+    let step_s = SIM_STEP.as_secs_f64();
+    let k = ((due_s - TIME_EPSILON_S) / step_s).ceil().max(0.0);
+    let mut t = Instant::ZERO + SIM_STEP.mul_f64(k);
+    if t.as_secs_f64() + TIME_EPSILON_S < due_s {
+        t += SIM_STEP;
+    }
+    t
+}
+
+impl Node for SensorBank {
+    fn handle_message(&mut self, _now: Instant, _header: &MavHeader, _message: &MavMessage) {}
+
+    fn poll_transmit(&mut self) -> Option<(Sender, MavMessage)> {
+        self.outbox.pop()
+    }
+
+    fn poll_timeout(&self) -> Option<Instant> {
+        self.slots.iter().map(|s| on_step_grid(s.next_due_s())).min()
+    }
+
+    fn handle_timeout(&mut self, now: Instant) {
+        self.sample(now);
+    }
+}
+
+/// What the world does to the vehicle: gusts and a pilot taking over.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Disturbances {
+    /// Gusts towards the wall: (start_s, duration_s, acceleration m/s^2 along north).
+    pub gusts: Vec<(f64, f64, f64)>,
+    /// The pilot switches to position hold at this time (s).
+    pub pilot_takeover_s: Option<f64>,
+}
+
+impl Disturbances {
+    fn gust_m_s2(&self, t_s: f64) -> f64 {
+        self.gusts.iter().filter(|&&(a, d, _)| t_s >= a && t_s < a + d).map(|&(_, _, g)| g).sum()
+    }
+}
+
+/// The mock autopilot flying its vehicle, wall `wall_north_m` north of the origin, with its
+/// sensors, stepped every [`SIM_STEP`]. Publishes the truth for other nodes of a world.
 #[derive(Debug)]
 pub struct SitlNode {
     pub autopilot: MockAutopilot,
-    pub sensors: Vec<SensorSlot>,
+    pub sensors: SensorBank,
     pub wall_north_m: f64,
-    outbox: Vec<((u8, u8), MavMessage)>,
+    pub disturbances: Disturbances,
+    truth: WallTruth,
+    timer: Periodic,
+    taken_over: bool,
+    min_true_m: f64,
+    min_commanded_true_m: f64,
+    outbox: Outbox,
     system_id: u8,
 }
 
@@ -78,34 +201,89 @@ impl SitlNode {
         wall_north_m: f64,
         system_id: u8,
     ) -> Self {
-        SitlNode { autopilot, sensors, wall_north_m, outbox: Vec::new(), system_id }
+        let truth = WallTruth::new();
+        SitlNode {
+            autopilot,
+            sensors: SensorBank::new(sensors, truth.clone(), system_id),
+            wall_north_m,
+            disturbances: Disturbances::default(),
+            truth,
+            // the first step is one step in: physics starts at the epoch
+            timer: Periodic::new(Instant::ZERO + SIM_STEP, SIM_STEP),
+            taken_over: false,
+            min_true_m: f64::INFINITY,
+            min_commanded_true_m: f64::INFINITY,
+            outbox: Outbox::default(),
+            system_id,
+        }
+    }
+
+    pub fn with_disturbances(mut self, disturbances: Disturbances) -> Self {
+        self.disturbances = disturbances;
+        self
+    }
+
+    /// The truth this node publishes (for sensor, forger and companion nodes of the same world).
+    pub fn truth(&self) -> WallTruth {
+        self.truth.clone()
+    }
+
+    /// Smallest true wall distance so far (m).
+    pub fn min_true_distance_m(&self) -> f64 {
+        self.min_true_m
+    }
+
+    /// Smallest true wall distance of any position target flown so far (m).
+    pub fn min_commanded_true_distance_m(&self) -> f64 {
+        self.min_commanded_true_m
+    }
+
+    /// One simulation step: physics and streams, the world's disturbances, the truth, sensors.
+    fn step(&mut self, now: Instant) {
+        let now_s = now.as_secs_f64();
+        let ap = &mut self.autopilot;
+        ap.advance(now_s);
+        let d = self.wall_north_m - ap.vehicle().position_ned_m()[0];
+        self.min_true_m = self.min_true_m.min(d);
+        if let Some(t) = self.disturbances.pilot_takeover_s {
+            if !self.taken_over && now_s >= t {
+                self.taken_over = true;
+                ap.pilot_takes_over(now_s);
+            }
+        }
+        ap.vehicle_mut().set_gust([self.disturbances.gust_m_s2(now_s), 0.0, 0.0]);
+        if let Guidance::Position { target_ned_m } = ap.vehicle().guidance() {
+            let error_north = ap.vehicle().ekf_error_m()[0];
+            self.min_commanded_true_m =
+                self.min_commanded_true_m.min(self.wall_north_m - (target_ned_m[0] - error_north));
+        }
+        self.truth.publish(now_s, d, ap.vehicle().speed_m_s(), ap.in_companion_mode());
+        while let Some(m) = self.autopilot.poll_transmit() {
+            self.outbox.push((self.system_id, 1), m);
+        }
+        self.sensors.sample(now);
+        while let Some(out) = self.sensors.poll_transmit() {
+            self.outbox.push(out.0, out.1);
+        }
     }
 }
 
-impl Component for SitlNode {
-    fn handle_message(&mut self, now_s: f64, header: &MavHeader, message: &MavMessage) {
-        self.autopilot.handle_message(now_s, header, message);
+impl Node for SitlNode {
+    fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
+        self.autopilot.handle_message(now.as_secs_f64(), header, message);
     }
 
-    fn tick(&mut self, now_s: f64) {
-        self.autopilot.advance(now_s);
-        while let Some(m) = self.autopilot.poll_transmit() {
-            self.outbox.push(((self.system_id, 1), m));
-        }
-        let d = self.wall_north_m - self.autopilot.vehicle().position_ned_m()[0];
-        let speed = self.autopilot.vehicle().speed_m_s();
-        for slot in &mut self.sensors {
-            let mut msgs = Vec::new();
-            slot.poll(now_s, &|_| Some(d), speed, &mut msgs);
-            self.outbox.extend(msgs.into_iter().map(|m| ((self.system_id, slot.component_id), m)));
-        }
+    fn poll_transmit(&mut self) -> Option<(Sender, MavMessage)> {
+        self.outbox.pop()
     }
 
-    fn poll_transmit(&mut self) -> Option<((u8, u8), MavMessage)> {
-        if self.outbox.is_empty() {
-            None
-        } else {
-            Some(self.outbox.remove(0))
+    fn poll_timeout(&self) -> Option<Instant> {
+        Some(self.timer.next())
+    }
+
+    fn handle_timeout(&mut self, now: Instant) {
+        if self.timer.fire(now) {
+            self.step(now);
         }
     }
 }
@@ -130,6 +308,7 @@ pub struct SensorOnlyNode {
     next_truth_request_s: f64,
     truth_requests: u32,
     warned_estimate: bool,
+    timer: Periodic,
     outbox: Vec<((u8, u8), MavMessage)>,
 }
 
@@ -158,6 +337,7 @@ impl SensorOnlyNode {
             next_truth_request_s: f64::NEG_INFINITY,
             truth_requests: 0,
             warned_estimate: false,
+            timer: Periodic::new(Instant::ZERO, SIM_STEP),
             outbox: Vec::new(),
         }
     }
@@ -239,8 +419,9 @@ impl SensorOnlyNode {
     }
 }
 
-impl Component for SensorOnlyNode {
-    fn handle_message(&mut self, now_s: f64, header: &MavHeader, message: &MavMessage) {
+impl Node for SensorOnlyNode {
+    fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
+        let now_s = now.as_secs_f64();
         let Ok(sys) = u8::try_from(header.system_id) else { return };
         match message {
             MavMessage::HEARTBEAT(hb) => {
@@ -288,14 +469,31 @@ impl Component for SensorOnlyNode {
         }
     }
 
-    fn tick(&mut self, now_s: f64) {
+    fn poll_timeout(&self) -> Option<Instant> {
+        Some(self.timer.next())
+    }
+
+    fn handle_timeout(&mut self, now: Instant) {
+        if self.timer.fire(now) {
+            self.step(now.as_secs_f64());
+        }
+    }
+
+    fn poll_transmit(&mut self) -> Option<(Sender, MavMessage)> {
+        (!self.outbox.is_empty()).then(|| self.outbox.remove(0))
+    }
+}
+
+impl SensorOnlyNode {
+    /// One step: stream and truth requests, warnings, and the sensors' readings due.
+    fn step(&mut self, now_s: f64) {
         if let Some((sys, _)) = self.autopilot {
             let id = self.own_id(sys);
             let outbox = &mut self.outbox;
             self.streams.poll(now_s, |m| outbox.push((id, m)));
             self.request_truth(now_s, id);
         } else if now_s >= self.next_warn_s {
-            self.next_warn_s = now_s + 10.0;
+            self.next_warn_s = now_s + NO_AUTOPILOT_REWARN_S;
             tracing::warn!(
                 follow_system_id = ?self.follow_system_id,
                 "sensor-only: no autopilot HEARTBEAT after {now_s:.0} s: nothing to follow, sending nothing"
@@ -310,14 +508,6 @@ impl Component for SensorOnlyNode {
             slot.poll(now_s, &|_| d, speed_m_s, &mut msgs);
             // the vehicle's sysid, so QGroundControl shows the sensor (DESIGN.md)
             self.outbox.extend(msgs.into_iter().map(|m| ((sys, slot.component_id), m)));
-        }
-    }
-
-    fn poll_transmit(&mut self) -> Option<((u8, u8), MavMessage)> {
-        if self.outbox.is_empty() {
-            None
-        } else {
-            Some(self.outbox.remove(0))
         }
     }
 }
@@ -365,11 +555,19 @@ mod tests {
         };
         let from = |s, c| MavHeader { system_id: s, component_id: c, sequence: 0 };
         // another vehicle's autopilot is not followed
-        node.handle_message(0.0, &from(2, 1), &hb(MavAutopilot::MAV_AUTOPILOT_PX4));
+        node.handle_message(
+            Instant::from_secs_f64(0.0),
+            &from(2, 1),
+            &hb(MavAutopilot::MAV_AUTOPILOT_PX4),
+        );
         assert_eq!(node.autopilot(), None);
-        node.handle_message(0.0, &from(1, 1), &hb(MavAutopilot::MAV_AUTOPILOT_PX4));
+        node.handle_message(
+            Instant::from_secs_f64(0.0),
+            &from(1, 1),
+            &hb(MavAutopilot::MAV_AUTOPILOT_PX4),
+        );
         assert_eq!(node.autopilot(), Some((1, 1)));
-        node.tick(0.01);
+        node.handle_timeout(Instant::from_secs_f64(0.01));
         let sent: Vec<_> = std::iter::from_fn(|| node.poll_transmit()).collect();
         assert!(sent.iter().any(|(id, m)| *id == (1, RANGEFINDER_COMPONENT_ID)
             && matches!(m, MavMessage::COMMAND_LONG(c) if c.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL && c.target_system == 1 && c.param1 == 32.0)));
@@ -381,8 +579,8 @@ mod tests {
             x: 2.7,
             ..Default::default()
         });
-        node.handle_message(0.05, &from(1, 1), &pos);
-        node.tick(0.1);
+        node.handle_message(Instant::from_secs_f64(0.05), &from(1, 1), &pos);
+        node.handle_timeout(Instant::from_secs_f64(0.1));
         let sent: Vec<_> = std::iter::from_fn(|| node.poll_transmit()).collect();
         assert!(sent.iter().any(|(_, m)| matches!(m, MavMessage::DISTANCE_SENSOR(_))), "{sent:?}");
     }
@@ -408,15 +606,15 @@ mod tests {
             system_status: MavState::MAV_STATE_STANDBY,
             mavlink_version: 3,
         });
-        node.handle_message(0.0, &from, &hb);
-        node.tick(0.01);
+        node.handle_message(Instant::from_secs_f64(0.0), &from, &hb);
+        node.handle_timeout(Instant::from_secs_f64(0.01));
         let sent: Vec<_> = std::iter::from_fn(|| node.poll_transmit()).collect();
         assert!(sent.iter().any(|(_, m)| matches!(m, MavMessage::COMMAND_LONG(c)
             if c.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL && c.param1 == SIM_STATE_DATA::ID as f32)));
         // aligned at 2.0 m north (1.0 m from the wall)
         let pos =
             |x| MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA { x, ..Default::default() });
-        node.handle_message(0.02, &from, &pos(2.0));
+        node.handle_message(Instant::from_secs_f64(0.02), &from, &pos(2.0));
         let lat_e7_per_m = 1e7 / (6_378_137.0 * std::f64::consts::PI / 180.0);
         let sim = |north_m: f64| {
             MavMessage::SIM_STATE(SIM_STATE_DATA {
@@ -425,14 +623,14 @@ mod tests {
                 ..Default::default()
             })
         };
-        node.handle_message(0.03, &from, &sim(0.0));
+        node.handle_message(Instant::from_secs_f64(0.03), &from, &sim(0.0));
         let mut last_cm = None;
         for i in 1..=60 {
             let t = 0.03 + 0.05 * f64::from(i);
             // the vehicle holds still; its estimate drifts 0.4 m north
-            node.handle_message(t, &from, &pos(2.4));
-            node.handle_message(t, &from, &sim(0.0));
-            node.tick(t);
+            node.handle_message(Instant::from_secs_f64(t), &from, &pos(2.4));
+            node.handle_message(Instant::from_secs_f64(t), &from, &sim(0.0));
+            node.handle_timeout(Instant::from_secs_f64(t));
             for (_, m) in std::iter::from_fn(|| node.poll_transmit()) {
                 if let MavMessage::DISTANCE_SENSOR(d) = m {
                     last_cm = Some(d.current_distance);

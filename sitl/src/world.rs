@@ -4,18 +4,16 @@
 //! an impostor autopilot, wind gusts, a mission abort and on-request streams). Runs much faster
 //! than real time.
 
-use std::collections::VecDeque;
-
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-
 use propsonar_dialect::MavHeader;
+use propsonar_router::node::fault::LinkFault;
+use propsonar_router::node::{Duration, Instant, Node, Outbox, Periodic, Sender, VirtualDriver};
 
 use super::mock_autopilot::{MockAutopilot, SetpointCounters, StreamPolicy};
-use super::sensor::{RangefinderSensor, SensorReading, WallSensor};
-use super::vehicle::Guidance;
+use super::nodes::{Disturbances, SensorBank, SensorSlot, SitlNode, SIM_STEP};
+use super::sensor::{RangefinderSensor, WallSensor};
+use super::sensor_fault::{FaultySensor, SensorFaultPlan};
 use super::vehicle::{Vehicle, VehicleParams};
-use super::wire::WirePipe;
+use super::wall_truth::WallTruth;
 use propsonar_autopilot::companion::{CompanionCore, Feedback};
 use propsonar_autopilot::modes::Flavour;
 use propsonar_autopilot::session::{ForeignCounters, ReleaseStatus, SessionConfig};
@@ -27,10 +25,9 @@ use propsonar_dialect::propsonar::{
     MavType, DISTANCE_SENSOR_DATA, HEARTBEAT_DATA,
 };
 
-/// World step (s): 200 Hz is fine for the message timing; physics steps inside the autopilot.
-pub const WORLD_DT_S: f64 = 0.005;
-/// Control tick rate of the companion (Hz).
-pub const CONTROL_RATE_HZ: f64 = 20.0;
+/// The impostor's HEARTBEAT period.
+const IMPOSTOR_PERIOD: Duration = Duration::from_secs(1);
+
 /// Component ids of the simulated sensors (MAV_COMP_ID_PERIPHERAL and the next one).
 pub const ACOUSTIC_COMPONENT_ID: u8 = 158;
 pub const RANGEFINDER_COMPONENT_ID: u8 = 159;
@@ -79,12 +76,6 @@ pub struct ExtraFaults {
     pub abort_s: Option<f64>,
     /// Another vehicle's autopilot (sysid 2) heartbeats from the start, before ours.
     pub impostor_autopilot: bool,
-}
-
-impl FaultPlan {
-    fn in_window(windows: &[(f64, f64)], t: f64) -> bool {
-        windows.iter().any(|&(a, d)| t >= a && t < a + d)
-    }
 }
 
 /// Everything a run needs.
@@ -140,43 +131,6 @@ impl WorldResult {
     }
 }
 
-/// Distance history for the sensors' frames.
-#[derive(Debug, Default)]
-struct Track {
-    samples: VecDeque<(f64, f64)>,
-}
-
-impl Track {
-    fn push(&mut self, t: f64, d: f64) {
-        self.samples.push_back((t, d));
-        while self.samples.len() > 2 && self.samples[1].0 < t - 1.0 {
-            self.samples.pop_front();
-        }
-    }
-    fn at(&self, t: f64) -> f64 {
-        let mut prev = None;
-        for &(ti, di) in &self.samples {
-            if ti >= t {
-                return match prev {
-                    Some((t0, d0)) if ti > t0 => d0 + (di - d0) * (t - t0) / (ti - t0),
-                    _ => di,
-                };
-            }
-            prev = Some((ti, di));
-        }
-        prev.map_or(0.0, |p| p.1)
-    }
-}
-
-struct SensorSlot {
-    sensor: Box<dyn WallSensor>,
-    component_id: u8,
-    next_due_s: f64,
-    frame_start_s: f64,
-    feedback: bool,
-    pipe: WirePipe,
-}
-
 /// A forged DISTANCE_SENSOR reading of `distance_m`.
 fn forged_message(f: &Forger, time_boot_ms: u32, distance_m: f64) -> MavMessage {
     let cm = (distance_m * 100.0).round().clamp(0.0, f64::from(u16::MAX)) as u16;
@@ -214,6 +168,111 @@ fn impostor_heartbeat() -> MavMessage {
 /// The impostor's system id.
 pub const IMPOSTOR_SYSTEM_ID: u8 = 2;
 
+/// Sends the forged readings of a [`Forger`], following the world's truth.
+#[derive(Debug)]
+struct ForgerNode {
+    forger: Forger,
+    truth: WallTruth,
+    next_s: f64,
+    outbox: Outbox,
+}
+
+impl Node for ForgerNode {
+    fn handle_message(&mut self, _now: Instant, _header: &MavHeader, _message: &MavMessage) {}
+
+    fn poll_transmit(&mut self) -> Option<(Sender, MavMessage)> {
+        self.outbox.pop()
+    }
+
+    fn poll_timeout(&self) -> Option<Instant> {
+        // on the simulation grid: the forger's pace, sampled by the world step as the sensors are
+        let step_s = SIM_STEP.as_secs_f64();
+        let k = ((self.next_s - 1e-9) / step_s).ceil().max(0.0);
+        let t = Instant::ZERO + SIM_STEP.mul_f64(k);
+        Some(if t.as_secs_f64() + 1e-9 < self.next_s { t + SIM_STEP } else { t })
+    }
+
+    fn handle_timeout(&mut self, now: Instant) {
+        let now_s = now.as_secs_f64();
+        let f = self.forger;
+        let Some(d) = self.truth.distance_m() else { return };
+        while now_s + 1e-9 >= self.next_s {
+            self.next_s += 1.0 / f.rate_hz;
+            let msg = forged_message(&f, now.time_boot_ms(), d + f.creep_m_s * (now_s - f.start_s));
+            self.outbox.push(f.sender, msg);
+        }
+    }
+}
+
+/// Another vehicle's autopilot: HEARTBEATs from the epoch (before ours) at 1 Hz.
+#[derive(Debug)]
+struct ImpostorNode {
+    timer: Periodic,
+    outbox: Outbox,
+}
+
+impl Node for ImpostorNode {
+    fn handle_message(&mut self, _now: Instant, _header: &MavHeader, _message: &MavMessage) {}
+
+    fn poll_transmit(&mut self) -> Option<(Sender, MavMessage)> {
+        self.outbox.pop()
+    }
+
+    fn poll_timeout(&self) -> Option<Instant> {
+        Some(self.timer.next())
+    }
+
+    fn handle_timeout(&mut self, now: Instant) {
+        if self.timer.fire(now) {
+            self.outbox.push((IMPOSTOR_SYSTEM_ID, 1), impostor_heartbeat());
+        }
+    }
+}
+
+/// The companion core as the world runs it: ticked with the true distance (for its log), told to
+/// stop at the campaign's abort time, and watched for when it asks for the hand-back.
+#[derive(Debug)]
+struct WorldCompanion {
+    core: CompanionCore,
+    truth: WallTruth,
+    abort_at: Option<Instant>,
+    release_requested_s: Option<f64>,
+    ticked_at: Option<Instant>,
+}
+
+impl Node for WorldCompanion {
+    fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
+        self.core.handle_message(now.as_secs_f64(), header, message);
+    }
+
+    fn poll_transmit(&mut self) -> Option<(Sender, MavMessage)> {
+        Node::poll_transmit(&mut self.core)
+    }
+
+    fn poll_timeout(&self) -> Option<Instant> {
+        let tick = self.core.next_tick();
+        Some(self.abort_at.map_or(tick, |a| a.min(tick)))
+    }
+
+    fn handle_timeout(&mut self, now: Instant) {
+        let now_s = now.as_secs_f64();
+        if self.abort_at.is_some_and(|a| now >= a) {
+            self.abort_at = None;
+            if !self.core.done() {
+                self.release_requested_s = Some(now_s);
+            }
+            self.core.release(now_s);
+        }
+        let was_done = self.core.done();
+        if self.core.handle_tick(now, self.truth.distance_m()) {
+            self.ticked_at = Some(now);
+            if !was_done && self.core.done() && self.truth.in_companion_mode() {
+                self.release_requested_s.get_or_insert(now_s);
+            }
+        }
+    }
+}
+
 /// Runs one mission to the end in the virtual-clock world. `acoustic` is the acoustic sensor
 /// (required for `Feedback::Acoustic`); the rangefinder always runs, as the paper's reference.
 pub fn run_world(
@@ -224,7 +283,8 @@ pub fn run_world(
     run_world_with(config, &ExtraFaults::default(), acoustic, progress)
 }
 
-/// [`run_world`] with the fault campaign's extra faults.
+/// [`run_world`] with the fault campaign's extra faults: builds the nodes, wraps the faulty ones
+/// and runs them on the virtual driver.
 pub fn run_world_with(
     config: &WorldConfig,
     extra: &ExtraFaults,
@@ -236,219 +296,157 @@ pub fn run_world_with(
         Vehicle::new(config.vehicle, [start_north, 0.0, -1.5], 0.0, config.seed ^ 0x5eed_0001);
     let policy =
         if extra.streams_on_request { StreamPolicy::OnRequest } else { StreamPolicy::Unsolicited };
-    let mut autopilot = MockAutopilot::new(config.flavour, SYSTEM_ID, vehicle).with_streams(policy);
-    let mut forger_pipes: Vec<(WirePipe, f64)> =
-        extra.forgers.iter().map(|f| (WirePipe::new(), f.start_s)).collect();
-    let mut impostor_pipe = WirePipe::new();
-    let mut next_impostor_s = 0.0;
-    let mut min_commanded_true = f64::INFINITY;
-    let mut release_requested_s: Option<f64> = None;
-    let mut release_latency_s = None;
-    let mut aborted = false;
-    let settle_release = extra != &ExtraFaults::default();
+    let autopilot = MockAutopilot::new(config.flavour, SYSTEM_ID, vehicle).with_streams(policy);
+    let disturbances = Disturbances {
+        gusts: extra.gusts.clone(),
+        pilot_takeover_s: config.faults.pilot_takeover_s,
+    };
+    let mut sitl = SitlNode::new(autopilot, Vec::new(), config.wall_north_m, SYSTEM_ID)
+        .with_disturbances(disturbances);
+    let truth = sitl.truth();
     let session = SessionConfig { system_id: SYSTEM_ID, ..SessionConfig::default() };
-    let mut companion = CompanionCore::new(
+    let mut core = CompanionCore::new(
         config.mission.clone(),
         config.controller.clone(),
         session,
         config.feedback,
     )?;
-    let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x0071_1e75);
-    let mut sensors = vec![SensorSlot {
-        sensor: Box::new(RangefinderSensor::new(config.seed ^ 0x0a5e_7000)),
-        component_id: RANGEFINDER_COMPONENT_ID,
-        next_due_s: 0.0,
-        frame_start_s: 0.0,
-        feedback: config.feedback == Feedback::Rangefinder,
-        pipe: WirePipe::new(),
-    }];
+    core.first_tick_at(Instant::ZERO + SIM_STEP);
+    let mut companion = WorldCompanion {
+        core,
+        truth: truth.clone(),
+        abort_at: extra.abort_s.map(Instant::from_secs_f64),
+        release_requested_s: None,
+        ticked_at: None,
+    };
+    // the feedback sensor carries the plan's sensor faults
+    let plan = SensorFaultPlan {
+        stalls_s: config.faults.sensor_stalls.clone(),
+        outlier_probability: config.faults.outlier_probability,
+    };
+    let fault_seed = config.seed ^ 0x0071_1e75;
+    let wrap = |sensor: Box<dyn WallSensor>, feedback: bool| -> Box<dyn WallSensor> {
+        if feedback {
+            Box::new(FaultySensor::new(sensor, plan.clone(), fault_seed))
+        } else {
+            sensor
+        }
+    };
+    let rangefinder = Box::new(RangefinderSensor::new(config.seed ^ 0x0a5e_7000));
+    let mut slots = vec![SensorSlot::new(
+        wrap(rangefinder, config.feedback == Feedback::Rangefinder),
+        RANGEFINDER_COMPONENT_ID,
+    )];
     if let Some(sensor) = acoustic {
-        sensors.push(SensorSlot {
-            sensor,
-            component_id: ACOUSTIC_COMPONENT_ID,
-            next_due_s: 0.0,
-            frame_start_s: 0.0,
-            feedback: config.feedback == Feedback::Acoustic,
-            pipe: WirePipe::new(),
-        });
+        slots.push(
+            SensorSlot::new(
+                wrap(sensor, config.feedback == Feedback::Acoustic),
+                ACOUSTIC_COMPONENT_ID,
+            )
+            .keeping_delay_bins(config.keep_delay_bins),
+        );
     }
-    let mut to_companion = WirePipe::new();
-    let mut to_autopilot = WirePipe::new();
-    let mut track = Track::default();
-    let mut events = Vec::new();
-    let mut delay_series = Vec::new();
-    let mut min_true = f64::INFINITY;
-    let truth = |ap: &MockAutopilot| config.wall_north_m - ap.vehicle().position_ned_m()[0];
+    let mut sensors = SensorBank::new(slots, truth.clone(), SYSTEM_ID);
+    let mut impostor = extra.impostor_autopilot.then(|| ImpostorNode {
+        timer: Periodic::new(Instant::ZERO, IMPOSTOR_PERIOD),
+        outbox: Outbox::default(),
+    });
+    let mut forgers: Vec<ForgerNode> = extra
+        .forgers
+        .iter()
+        .map(|&forger| ForgerNode {
+            forger,
+            truth: truth.clone(),
+            next_s: forger.start_s,
+            outbox: Outbox::default(),
+        })
+        .collect();
+
+    // nodes in the order today's loop served them: (impostor), autopilot, sensors, forgers, companion
+    let first = usize::from(impostor.is_some());
+    let (ap, sens, comp) = (first, first + 1, first + 2 + forgers.len());
+    let mut driver = VirtualDriver::new();
+    let link_fault = || {
+        config.faults.link_drops.iter().fold(LinkFault::new(config.seed), |f, &(a, d)| {
+            f.with_drop(Instant::from_secs_f64(a), propsonar_time::duration_from_secs_f64(d))
+        })
+    };
+    driver.connect_faulty(ap, comp, link_fault());
+    driver.connect_faulty(comp, ap, link_fault());
+    driver.connect(sens, comp);
+    if impostor.is_some() {
+        driver.connect(0, comp);
+    }
+    for k in 0..forgers.len() {
+        driver.connect(first + 2 + k, comp);
+    }
+
     let max_s = config.mission.duration_s() + 2.0 * MARGIN_S;
-    let tick_period = 1.0 / CONTROL_RATE_HZ;
-    let mut next_tick = 0.0;
-    let mut now = 0.0;
-    let mut taken_over = false;
-    while now < max_s {
-        now += WORLD_DT_S;
-        autopilot.advance(now);
-        let d = truth(&autopilot);
-        min_true = min_true.min(d);
-        track.push(now, d);
-        if let Some(t) = config.faults.pilot_takeover_s {
-            if !taken_over && now >= t {
-                taken_over = true;
-                autopilot.pilot_takes_over(now);
-            }
+    let settle_release = extra != &ExtraFaults::default();
+    let mut events = Vec::new();
+    let mut release_latency_s = None;
+    let mut now = Instant::ZERO;
+    loop {
+        let mut nodes: Vec<&mut dyn Node> = Vec::with_capacity(comp + 1);
+        if let Some(i) = impostor.as_mut() {
+            nodes.push(i);
         }
-        let gust: f64 = extra
-            .gusts
-            .iter()
-            .filter(|&&(a, d, _)| now >= a && now < a + d)
-            .map(|&(_, _, g)| g)
-            .sum();
-        autopilot.vehicle_mut().set_gust([gust, 0.0, 0.0]);
-        if let Guidance::Position { target_ned_m } = autopilot.vehicle().guidance() {
-            let error_north = autopilot.vehicle().ekf_error_m()[0];
-            min_commanded_true =
-                min_commanded_true.min(config.wall_north_m - (target_ned_m[0] - error_north));
-        }
-        if extra.impostor_autopilot && now >= next_impostor_s {
-            // heartbeats before ours (t = 0) and at 1 Hz, from another vehicle's autopilot
-            next_impostor_s = now + 1.0;
-            let header = MavHeader {
-                system_id: u32::from(IMPOSTOR_SYSTEM_ID),
-                component_id: 1,
-                sequence: 0,
-            };
-            if let Some((h, m)) = impostor_pipe.carry(header, &impostor_heartbeat()) {
-                companion.handle_message(now, &h, &m);
-            }
-        }
-        for (f, (pipe, next_s)) in extra.forgers.iter().zip(forger_pipes.iter_mut()) {
-            while now + 1e-9 >= *next_s {
-                *next_s += 1.0 / f.rate_hz;
-                let forged_m = d + f.creep_m_s * (now - f.start_s);
-                let msg = forged_message(f, (now * 1000.0) as u32, forged_m);
-                let header = MavHeader {
-                    system_id: u32::from(f.sender.0),
-                    component_id: f.sender.1,
-                    sequence: 0,
-                };
-                if let Some((h, m)) = pipe.carry(header, &msg) {
-                    companion.handle_message(now, &h, &m);
-                }
-            }
-        }
-        if let Some(t) = extra.abort_s {
-            if !aborted && now >= t {
-                aborted = true;
-                if !companion.done() {
-                    release_requested_s = Some(now);
-                }
-                companion.release(now);
-            }
+        nodes.push(&mut sitl);
+        nodes.push(&mut sensors);
+        nodes.extend(forgers.iter_mut().map(|f| f as &mut dyn Node));
+        nodes.push(&mut companion);
+        let Some(t) = driver.step(&mut nodes) else { break };
+        now = t;
+        let now_s = now.as_secs_f64();
+        while let Some(ev) = companion.core.runner_mut().controller_mut().poll_event() {
+            events.push(ev);
         }
         if release_latency_s.is_none() {
-            if let Some(t0) = release_requested_s {
-                if !autopilot.in_companion_mode() {
-                    release_latency_s = Some(now - t0);
+            if let Some(t0) = companion.release_requested_s {
+                if !sitl.autopilot.in_companion_mode() {
+                    release_latency_s = Some(now_s - t0);
                 }
             }
         }
-        let link_down = FaultPlan::in_window(&config.faults.link_drops, now);
-        while let Some(msg) = autopilot.poll_transmit() {
-            if link_down {
-                continue;
-            }
-            if let Some((h, m)) = to_companion.carry(autopilot.header(0), &msg) {
-                companion.handle_message(now, &h, &m);
-            }
-        }
-        for slot in &mut sensors {
-            if now + 1e-9 < slot.next_due_s {
-                continue;
-            }
-            // frames keep their own pace (a sensor's sample clock), whatever the world step
-            let t0 = slot.frame_start_s;
-            slot.frame_start_s = slot.next_due_s;
-            slot.next_due_s += slot.sensor.period_s();
-            let speed = autopilot.vehicle().speed_m_s();
-            let reading = slot.sensor.measure(t0, now, &|t| track.at(t), speed);
-            if config.keep_delay_bins > 0 {
-                let mt = companion.runner().mission_time_s(now);
-                if mt >= 0.0 && mt.is_finite() {
-                    if let Some(mut series) = slot.sensor.delay_series() {
-                        series.truncate(config.keep_delay_bins);
-                        delay_series.push((mt, d, series));
-                    }
-                }
-            }
-            let Some(mut reading) = reading else { continue };
-            if slot.feedback {
-                if FaultPlan::in_window(&config.faults.sensor_stalls, now) {
-                    continue;
-                }
-                if rng.gen::<f64>() < config.faults.outlier_probability {
-                    reading = SensorReading {
-                        distance_m: rng.gen_range(0.05..1.0),
-                        quality: 95,
-                        ..reading
-                    };
-                }
-            }
-            let msg = slot.sensor.message((now * 1000.0) as u32, &reading);
-            let header = MavHeader {
-                system_id: u32::from(SYSTEM_ID),
-                component_id: slot.component_id,
-                sequence: 0,
-            };
-            if let Some((h, m)) = slot.pipe.carry(header, &msg) {
-                companion.handle_message(now, &h, &m);
-            }
-        }
-        if now + 1e-9 >= next_tick {
-            next_tick += tick_period;
-            let was_done = companion.done();
-            companion.tick(now, Some(d));
-            if !was_done && companion.done() && autopilot.in_companion_mode() {
-                release_requested_s.get_or_insert(now);
-            }
-            while let Some(ev) = companion.runner_mut().controller_mut().poll_event() {
-                events.push(ev);
-            }
-            while let Some(msg) = companion.poll_transmit() {
-                if link_down {
-                    continue;
-                }
-                if let Some((h, m)) = to_autopilot.carry(companion.session().header(), &msg) {
-                    autopilot.handle_message(now, &h, &m);
-                }
-            }
-            progress(now / max_s);
+        if companion.ticked_at == Some(now) {
+            progress(now_s / max_s);
             // campaign runs also wait for the hand-back's HEARTBEAT confirmation
-            let settled = !settle_release || companion.release_settled();
-            if companion.done() && !autopilot.in_companion_mode() && settled {
+            let settled = !settle_release || companion.core.release_settled();
+            if companion.core.done() && !sitl.autopilot.in_companion_mode() && settled {
                 break;
             }
         }
+        if now_s >= max_s {
+            break;
+        }
     }
-    let wire_errors = to_companion.errors
-        + to_autopilot.errors
-        + sensors.iter().map(|s| s.pipe.errors).sum::<u64>();
-    let runner = companion.runner();
+    let runner = companion.core.runner();
+    let delay_series = sensors
+        .slots
+        .iter_mut()
+        .flat_map(SensorSlot::take_delay_series)
+        .filter_map(|(t_s, d, series)| {
+            let mt = runner.mission_time_s(t_s);
+            (mt >= 0.0 && mt.is_finite()).then_some((mt, d, series))
+        })
+        .collect();
     Ok(WorldResult {
         log: runner.log().to_vec(),
         metrics: runner.metrics(),
         runner_state: runner.state(),
         events,
-        counters: autopilot.counters(),
-        min_true_distance_m: min_true,
-        mode_changes: autopilot.mode_changes().to_vec(),
-        wire_errors,
+        counters: sitl.autopilot.counters(),
+        min_true_distance_m: sitl.min_true_distance_m(),
+        mode_changes: sitl.autopilot.mode_changes().to_vec(),
+        wire_errors: driver.wire_errors(),
         delay_series,
-        simulated_s: now,
-        setpoints_sent: companion.session().sent_setpoints(),
-        min_commanded_true_distance_m: min_commanded_true,
+        simulated_s: now.as_secs_f64(),
+        setpoints_sent: companion.core.session().sent_setpoints(),
+        min_commanded_true_distance_m: sitl.min_commanded_true_distance_m(),
         plausibility_peak: runner.controller().plausibility_peak(),
         implausible: runner.controller().implausible(),
-        foreign: companion.session().foreign(),
-        release: companion.session().release_status(),
+        foreign: companion.core.session().foreign(),
+        release: companion.core.session().release_status(),
         release_latency_s,
     })
 }
