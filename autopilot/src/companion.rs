@@ -92,38 +92,41 @@ impl CompanionCore {
     /// Ends the mission now (a signal, a fatal error): stops the controller and streaming and
     /// hands the vehicle back to a hold mode. [`Self::tick`] must keep being called until
     /// [`Self::release_settled`] so the mode command is resent and confirmed.
-    pub fn release(&mut self, now_s: f64) {
+    pub fn release(&mut self, now: Instant) {
+        // the session still keeps f64 seconds inside
+        let now_s = now.as_secs_f64();
         if self.released {
             return;
         }
         self.released = true;
-        self.runner.controller_mut().stop(now_s);
+        self.runner.controller_mut().stop(now);
         self.session.release(now_s);
     }
 
     /// A frame from the link.
-    pub fn handle_message(&mut self, now_s: f64, header: &MavHeader, message: &MavMessage) {
+    pub fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
+        let now_s = now.as_secs_f64();
         let Some(obs) = self.session.handle_message(now_s, header, message) else { return };
         match obs {
-            Observation::Status(s) => self.runner.handle_status(now_s, s),
+            Observation::Status(s) => self.runner.handle_status(now, s),
             Observation::Position(p) => {
                 self.have_position = true;
-                self.runner.handle_position(now_s, p);
+                self.runner.handle_position(now, p);
             }
             Observation::Yaw(y) => {
                 self.have_yaw = true;
-                self.runner.handle_attitude(now_s, y);
+                self.runner.handle_attitude(now, y);
             }
             Observation::Range { sample, source } => {
                 if source == RangeSource::Rangefinder && sample.quality > 1 {
-                    self.runner.handle_rangefinder(now_s, sample.distance_m);
+                    self.runner.handle_rangefinder(now, sample.distance_m);
                 }
                 let wanted = match self.feedback {
                     Feedback::Rangefinder => source == RangeSource::Rangefinder,
                     Feedback::Acoustic => source == RangeSource::Acoustic,
                 };
                 if wanted {
-                    self.runner.handle_range(now_s, sample);
+                    self.runner.handle_range(now, sample);
                 }
             }
             Observation::CommandResult { .. } => {}
@@ -131,27 +134,28 @@ impl CompanionCore {
     }
 
     /// One control tick (call at the control rate). `truth_m`: the true wall distance if known.
-    pub fn tick(&mut self, now_s: f64, truth_m: Option<f64>) {
+    pub fn tick(&mut self, now: Instant, truth_m: Option<f64>) {
+        let now_s = now.as_secs_f64();
         if !self.started && self.session.flavour().is_some() && self.have_position && self.have_yaw
         {
             self.started = true;
-            self.runner.start(now_s);
+            self.runner.start(now);
             self.session.engage(now_s);
         }
         if let Handshake::Failed(why) = self.session.handshake() {
             if !self.released {
                 tracing::warn!("engaging failed: {why}");
-                self.runner.controller_mut().stop(now_s);
+                self.runner.controller_mut().stop(now);
             }
         }
         if self.started {
-            if let Some(sp) = self.runner.tick(now_s, truth_m) {
+            if let Some(sp) = self.runner.tick(now, truth_m) {
                 if !self.released {
                     self.session.send_setpoint(now_s, &sp);
                 }
             }
         }
-        self.report_implausible(now_s);
+        self.report_implausible();
         let over = matches!(self.runner.state(), RunnerState::Finished | RunnerState::Aborted(_))
             || matches!(self.session.handshake(), Handshake::Failed(_));
         if over && !self.released {
@@ -200,12 +204,12 @@ impl CompanionCore {
         } else if !self.ticks.fire(now) {
             return false;
         }
-        self.tick(now.as_secs_f64(), truth_m);
+        self.tick(now, truth_m);
         true
     }
 
     /// Tells the ground station once when the controller declares its sensor implausible.
-    fn report_implausible(&mut self, _now_s: f64) {
+    fn report_implausible(&mut self) {
         if self.implausible_reported {
             return;
         }
@@ -223,7 +227,7 @@ impl CompanionCore {
 
 impl Node for CompanionCore {
     fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
-        CompanionCore::handle_message(self, now.as_secs_f64(), header, message);
+        CompanionCore::handle_message(self, now, header, message);
     }
 
     fn poll_transmit(&mut self) -> Option<(Sender, MavMessage)> {

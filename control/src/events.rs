@@ -1,6 +1,8 @@
 //! Events the controller reports (engagement, holds, rejected estimates, safety clamps); each is
 //! logged through `tracing` when raised and kept for the caller to poll.
 
+use propsonar_time::Instant;
+
 /// Why the controller is holding instead of following the target.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum HoldReason {
@@ -79,14 +81,14 @@ pub enum ControlEvent {
 /// An event with the time it happened.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TimedEvent {
-    pub at_s: f64,
+    pub at: Instant,
     pub event: ControlEvent,
 }
 
 impl TimedEvent {
     /// Logs the event: safety-relevant ones at warn, routine ones at info, per-estimate ones at debug.
     pub fn log(&self) {
-        let t = self.at_s;
+        let t = self.at.as_secs_f64();
         match self.event {
             ControlEvent::Started | ControlEvent::Engaged | ControlEvent::HoldExited => {
                 tracing::info!(t_s = t, event = ?self.event, "wall-hold");
@@ -96,5 +98,31 @@ impl TimedEvent {
             }
             _ => tracing::warn!(t_s = t, event = ?self.event, "wall-hold"),
         }
+    }
+}
+
+/// Events kept for polling before the oldest are dropped (they are logged either way).
+const MAX_QUEUED_EVENTS: usize = 4096;
+
+/// The controller's event queue: every part of the controller pushes into it, the caller polls.
+#[derive(Debug, Default)]
+pub(crate) struct EventQueue {
+    events: std::collections::VecDeque<TimedEvent>,
+}
+
+impl EventQueue {
+    /// Logs `event` and queues it, dropping the oldest when full.
+    pub(crate) fn push(&mut self, at: Instant, event: ControlEvent) {
+        let timed = TimedEvent { at, event };
+        timed.log();
+        if self.events.len() >= MAX_QUEUED_EVENTS {
+            self.events.pop_front();
+        }
+        self.events.push_back(timed);
+    }
+
+    /// The oldest queued event.
+    pub(crate) fn pop(&mut self) -> Option<TimedEvent> {
+        self.events.pop_front()
     }
 }

@@ -242,7 +242,7 @@ struct WorldCompanion {
 
 impl Node for WorldCompanion {
     fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
-        self.core.handle_message(now.as_secs_f64(), header, message);
+        self.core.handle_message(now, header, message);
     }
 
     fn poll_transmit(&mut self) -> Option<(Sender, MavMessage)> {
@@ -261,7 +261,7 @@ impl Node for WorldCompanion {
             if !self.core.done() {
                 self.release_requested_s = Some(now_s);
             }
-            self.core.release(now_s);
+            self.core.release(now);
         }
         let was_done = self.core.done();
         if self.core.handle_tick(now, self.truth.distance_m()) {
@@ -426,7 +426,7 @@ pub fn run_world_with(
         .iter_mut()
         .flat_map(SensorSlot::take_delay_series)
         .filter_map(|(t_s, d, series)| {
-            let mt = runner.mission_time_s(t_s);
+            let mt = runner.mission_time_s(Instant::from_secs_f64(t_s));
             (mt >= 0.0 && mt.is_finite()).then_some((mt, d, series))
         })
         .collect();
@@ -443,7 +443,10 @@ pub fn run_world_with(
         simulated_s: now.as_secs_f64(),
         setpoints_sent: companion.core.session().sent_setpoints(),
         min_commanded_true_distance_m: sitl.min_commanded_true_distance_m(),
-        plausibility_peak: runner.controller().plausibility_peak(),
+        plausibility_peak: {
+            let (ratio, at) = runner.controller().plausibility_peak();
+            (ratio, at.map_or(f64::NAN, Instant::as_secs_f64))
+        },
         implausible: runner.controller().implausible(),
         foreign: companion.core.session().foreign(),
         release: companion.core.session().release_status(),
@@ -565,9 +568,9 @@ mod tests {
             let r = run_world_with(&cfg, &spoofed, None, |_| {}).expect("run");
             let verdict = r.implausible.expect("the creep is declared implausible");
             assert!(
-                verdict.at_s - 6.0 <= 1.0,
+                verdict.at.as_secs_f64() - 6.0 <= 1.0,
                 "{flavour}: caught after {:.2} s",
-                verdict.at_s - 6.0
+                verdict.at.as_secs_f64() - 6.0
             );
             assert_eq!(
                 r.count_events(|e| matches!(e, ControlEvent::SensorImplausible { .. })),

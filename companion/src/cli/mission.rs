@@ -21,10 +21,10 @@ use propsonar_control::mission::{write_row, LogRow, Mission, RunnerState, CSV_HE
 use propsonar_control::{ControlLaw, ControllerConfig, OutputKind};
 use propsonar_dialect::propsonar::MavMessage;
 use propsonar_dialect::MavHeader;
-use propsonar_router::node::{drive, Component, DriveEnd};
+use propsonar_router::node::{drive, DriveEnd, Instant, Node, Sender};
 
-/// Control tick period (s): 20 Hz, above PX4's 10 Hz streaming need.
-const TICK: Duration = Duration::from_millis(50);
+/// Longest sleep of the driver between the core's timers: the stop flag is watched this often.
+const MAX_IDLE: Duration = propsonar_autopilot::companion::CONTROL_PERIOD;
 /// Time allowed beyond the mission for finding the autopilot and engaging (s).
 const ENGAGE_MARGIN_S: f64 = 30.0;
 /// Time allowed for the hand-back to be confirmed once asked for (s): the 1 s target plus one
@@ -165,24 +165,30 @@ struct MissionNode<'a> {
     stopped_at_s: Option<f64>,
 }
 
-impl Component for MissionNode<'_> {
-    fn handle_message(&mut self, now_s: f64, header: &MavHeader, message: &MavMessage) {
-        self.core.handle_message(now_s, header, message);
+impl Node for MissionNode<'_> {
+    fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
+        self.core.handle_message(now, header, message);
     }
 
-    fn tick(&mut self, now_s: f64) {
+    fn poll_transmit(&mut self) -> Option<(Sender, MavMessage)> {
+        Node::poll_transmit(&mut *self.core)
+    }
+
+    fn poll_timeout(&self) -> Option<Instant> {
+        self.core.poll_timeout()
+    }
+
+    fn handle_timeout(&mut self, now: Instant) {
+        let now_s = now.as_secs_f64();
         let asked = self.stop.load(Ordering::SeqCst) || now_s >= self.deadline_s;
         if asked && self.stopped_at_s.is_none() {
             self.stopped_at_s = Some(now_s);
             tracing::warn!(t_s = now_s, "stopping: handing the vehicle back");
-            self.core.release(now_s);
+            self.core.release(now);
         }
-        self.core.tick(now_s, None);
-        self.log.append(self.core.runner().log());
-    }
-
-    fn poll_transmit(&mut self) -> Option<((u8, u8), MavMessage)> {
-        Component::poll_transmit(&mut *self.core)
+        if self.core.handle_tick(now, None) {
+            self.log.append(self.core.runner().log());
+        }
     }
 
     fn done(&self) -> bool {
@@ -256,11 +262,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
             stopped_at_s: None,
         };
         let hard_deadline = Duration::from_secs_f64(deadline_s) + RELEASE_GRACE;
-        let end = drive(&mut node, &mut internal, TICK, Some(hard_deadline)).await;
+        let end = drive(&mut node, &mut internal, MAX_IDLE, Some(hard_deadline)).await;
         if end == DriveEnd::Interrupted {
             // SIGINT ended the drive before the hand-back: keep the link up while it is sent
             stop.store(true, Ordering::SeqCst);
-            drive(&mut node, &mut internal, TICK, Some(RELEASE_GRACE)).await;
+            drive(&mut node, &mut internal, MAX_IDLE, Some(RELEASE_GRACE)).await;
         }
         router.shutdown().await;
         let MissionNode { log, stopped_at_s, .. } = node;

@@ -8,7 +8,7 @@ use propsonar_dsp::Method;
 
 use super::{parse_links, CliError};
 use propsonar_autopilot::modes::Flavour;
-use propsonar_router::node::{drive, Component};
+use propsonar_router::node::{drive, Node};
 use propsonar_sitl::acoustic_sensor::{AcousticNoise, AcousticSensor};
 use propsonar_sitl::mock_autopilot::MockAutopilot;
 use propsonar_sitl::nodes::{SensorOnlyNode, SensorSlot, SitlNode};
@@ -16,8 +16,8 @@ use propsonar_sitl::sensor::{RangefinderSensor, WallSensor};
 use propsonar_sitl::vehicle::{Vehicle, VehicleParams};
 use propsonar_sitl::world::{ACOUSTIC_COMPONENT_ID, RANGEFINDER_COMPONENT_ID};
 
-/// Simulation tick (s): 5 ms keeps sensor frames (46 ms) and streams (50 ms) on time.
-const TICK: Duration = Duration::from_millis(5);
+/// Longest sleep of the driver between the nodes' timers (their step is 5 ms anyway).
+const MAX_IDLE: Duration = propsonar_sitl::nodes::SIM_STEP;
 /// Longest `--duration` (s): 30 days.
 const MAX_DURATION_S: f64 = 30.0 * 86_400.0;
 /// Farthest wall from the local origin (m).
@@ -112,7 +112,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     let specs = parse_links(&args.links)?;
     let slots = sensors(&args)?;
-    let mut component: Box<dyn Component> = if args.sensor_only {
+    let mut component: Box<dyn Node> = if args.sensor_only {
         Box::new(SensorOnlyNode::new(slots, args.wall_north).following(args.sysid))
     } else {
         let north = args.wall_north - args.start_distance;
@@ -145,7 +145,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         let end = drive(
             component.as_mut(),
             &mut internal,
-            TICK,
+            MAX_IDLE,
             args.duration.map(Duration::from_secs_f64),
         )
         .await;
