@@ -136,7 +136,7 @@ impl SensorBank {
 }
 
 /// The first [`SIM_STEP`] grid point at which a frame ending at `due_s` is taken.
-fn on_step_grid(due_s: f64) -> Instant {
+pub(crate) fn on_step_grid(due_s: f64) -> Instant {
     let step_s = SIM_STEP.as_secs_f64();
     let k = ((due_s - TIME_EPSILON_S) / step_s).ceil().max(0.0);
     let mut t = Instant::ZERO + SIM_STEP.mul_f64(k);

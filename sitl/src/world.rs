@@ -9,7 +9,7 @@ use propsonar_router::node::fault::LinkFault;
 use propsonar_router::node::{Duration, Instant, Node, Outbox, Periodic, Sender, VirtualDriver};
 
 use super::mock_autopilot::{MockAutopilot, SetpointCounters, StreamPolicy};
-use super::nodes::{Disturbances, SensorBank, SensorSlot, SitlNode, SIM_STEP};
+use super::nodes::{on_step_grid, Disturbances, SensorBank, SensorSlot, SitlNode, SIM_STEP};
 use super::sensor::{RangefinderSensor, WallSensor};
 use super::sensor_fault::{FaultySensor, SensorFaultPlan};
 use super::vehicle::{Vehicle, VehicleParams};
@@ -186,10 +186,7 @@ impl Node for ForgerNode {
 
     fn poll_timeout(&self) -> Option<Instant> {
         // on the simulation grid: the forger's pace, sampled by the world step as the sensors are
-        let step_s = SIM_STEP.as_secs_f64();
-        let k = ((self.next_s - 1e-9) / step_s).ceil().max(0.0);
-        let t = Instant::ZERO + SIM_STEP.mul_f64(k);
-        Some(if t.as_secs_f64() + 1e-9 < self.next_s { t + SIM_STEP } else { t })
+        Some(on_step_grid(self.next_s))
     }
 
     fn handle_timeout(&mut self, now: Instant) {
