@@ -9,10 +9,15 @@ use propsonar_dialect::propsonar::MavSeverity;
 use crate::session::{
     AutopilotSession, Handshake, Observation, RangeSource, ReleaseStatus, SessionConfig,
 };
-use propsonar_control::{ConfigError, ControllerConfig, Instant};
+use propsonar_control::{ConfigError, ControllerConfig};
 
 use propsonar_control::mission::runner::{MissionRunner, RunnerState};
 use propsonar_control::mission::segments::Mission;
+use propsonar_router::node::{Duration, Instant, Node, Periodic, Sender};
+
+/// The control tick period (20 Hz, above PX4's 10 Hz setpoint streaming need): the companion's
+/// own timer ([`Node::poll_timeout`]).
+pub const CONTROL_PERIOD: Duration = Duration::from_millis(50);
 
 /// Which DISTANCE_SENSOR feeds the controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -35,6 +40,9 @@ pub struct CompanionCore {
     started: bool,
     released: bool,
     implausible_reported: bool,
+    ticks: Periodic,
+    /// A first control tick off the [`CONTROL_PERIOD`] grid (see [`CompanionCore::first_tick_at`]).
+    first_tick: Option<Instant>,
 }
 
 impl CompanionCore {
@@ -53,6 +61,8 @@ impl CompanionCore {
             started: false,
             released: false,
             implausible_reported: false,
+            ticks: Periodic::new(Instant::ZERO, CONTROL_PERIOD),
+            first_tick: None,
         })
     }
 
@@ -82,39 +92,41 @@ impl CompanionCore {
     /// Ends the mission now (a signal, a fatal error): stops the controller and streaming and
     /// hands the vehicle back to a hold mode. [`Self::tick`] must keep being called until
     /// [`Self::release_settled`] so the mode command is resent and confirmed.
-    pub fn release(&mut self, now_s: f64) {
+    pub fn release(&mut self, now: Instant) {
+        // the session still keeps f64 seconds inside
+        let now_s = now.as_secs_f64();
         if self.released {
             return;
         }
         self.released = true;
-        self.runner.controller_mut().stop(Instant::from_secs_f64(now_s));
+        self.runner.controller_mut().stop(now);
         self.session.release(now_s);
     }
 
     /// A frame from the link.
-    pub fn handle_message(&mut self, now_s: f64, header: &MavHeader, message: &MavMessage) {
+    pub fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
+        let now_s = now.as_secs_f64();
         let Some(obs) = self.session.handle_message(now_s, header, message) else { return };
         match obs {
-            Observation::Status(s) => self.runner.handle_status(Instant::from_secs_f64(now_s), s),
+            Observation::Status(s) => self.runner.handle_status(now, s),
             Observation::Position(p) => {
                 self.have_position = true;
-                self.runner.handle_position(Instant::from_secs_f64(now_s), p);
+                self.runner.handle_position(now, p);
             }
             Observation::Yaw(y) => {
                 self.have_yaw = true;
-                self.runner.handle_attitude(Instant::from_secs_f64(now_s), y);
+                self.runner.handle_attitude(now, y);
             }
             Observation::Range { sample, source } => {
                 if source == RangeSource::Rangefinder && sample.quality > 1 {
-                    self.runner
-                        .handle_rangefinder(Instant::from_secs_f64(now_s), sample.distance_m);
+                    self.runner.handle_rangefinder(now, sample.distance_m);
                 }
                 let wanted = match self.feedback {
                     Feedback::Rangefinder => source == RangeSource::Rangefinder,
                     Feedback::Acoustic => source == RangeSource::Acoustic,
                 };
                 if wanted {
-                    self.runner.handle_range(Instant::from_secs_f64(now_s), sample);
+                    self.runner.handle_range(now, sample);
                 }
             }
             Observation::CommandResult { .. } => {}
@@ -122,27 +134,28 @@ impl CompanionCore {
     }
 
     /// One control tick (call at the control rate). `truth_m`: the true wall distance if known.
-    pub fn tick(&mut self, now_s: f64, truth_m: Option<f64>) {
+    pub fn tick(&mut self, now: Instant, truth_m: Option<f64>) {
+        let now_s = now.as_secs_f64();
         if !self.started && self.session.flavour().is_some() && self.have_position && self.have_yaw
         {
             self.started = true;
-            self.runner.start(Instant::from_secs_f64(now_s));
+            self.runner.start(now);
             self.session.engage(now_s);
         }
         if let Handshake::Failed(why) = self.session.handshake() {
             if !self.released {
                 tracing::warn!("engaging failed: {why}");
-                self.runner.controller_mut().stop(Instant::from_secs_f64(now_s));
+                self.runner.controller_mut().stop(now);
             }
         }
         if self.started {
-            if let Some(sp) = self.runner.tick(Instant::from_secs_f64(now_s), truth_m) {
+            if let Some(sp) = self.runner.tick(now, truth_m) {
                 if !self.released {
                     self.session.send_setpoint(now_s, &sp);
                 }
             }
         }
-        self.report_implausible(now_s);
+        self.report_implausible();
         let over = matches!(self.runner.state(), RunnerState::Finished | RunnerState::Aborted(_))
             || matches!(self.session.handshake(), Handshake::Failed(_));
         if over && !self.released {
@@ -167,8 +180,36 @@ impl CompanionCore {
         self.session.poll_transmit()
     }
 
+    /// Takes the first control tick at `at` instead of the epoch; later ticks stay on the
+    /// [`CONTROL_PERIOD`] grid from the epoch (the virtual world's first step is one step in).
+    pub fn first_tick_at(&mut self, at: Instant) {
+        self.first_tick = Some(at);
+    }
+
+    /// When the next control tick is due.
+    pub fn next_tick(&self) -> Instant {
+        self.first_tick.unwrap_or(self.ticks.next())
+    }
+
+    /// The control tick if due at `now` (true when it ran), with the true wall distance if known.
+    pub fn handle_tick(&mut self, now: Instant, truth_m: Option<f64>) -> bool {
+        if let Some(first) = self.first_tick {
+            if now < first {
+                return false;
+            }
+            self.first_tick = None;
+            while self.ticks.next() <= now {
+                self.ticks.fire(now);
+            }
+        } else if !self.ticks.fire(now) {
+            return false;
+        }
+        self.tick(now, truth_m);
+        true
+    }
+
     /// Tells the ground station once when the controller declares its sensor implausible.
-    fn report_implausible(&mut self, _now_s: f64) {
+    fn report_implausible(&mut self) {
         if self.implausible_reported {
             return;
         }
@@ -184,19 +225,23 @@ impl CompanionCore {
     }
 }
 
-impl propsonar_router::node::Component for CompanionCore {
-    fn handle_message(&mut self, now_s: f64, header: &MavHeader, message: &MavMessage) {
-        CompanionCore::handle_message(self, now_s, header, message);
+impl Node for CompanionCore {
+    fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
+        CompanionCore::handle_message(self, now, header, message);
     }
 
-    fn tick(&mut self, now_s: f64) {
-        CompanionCore::tick(self, now_s, None);
-    }
-
-    fn poll_transmit(&mut self) -> Option<((u8, u8), MavMessage)> {
+    fn poll_transmit(&mut self) -> Option<(Sender, MavMessage)> {
         let c = self.session.config();
         let id = (c.system_id, c.component_id);
         self.session.poll_transmit().map(|m| (id, m))
+    }
+
+    fn poll_timeout(&self) -> Option<Instant> {
+        Some(self.next_tick())
+    }
+
+    fn handle_timeout(&mut self, now: Instant) {
+        self.handle_tick(now, None);
     }
 
     fn done(&self) -> bool {
