@@ -1,5 +1,5 @@
 //! Helpers shared by the end-to-end tests: MAVLink frames made with the dialect's encoder, free
-//! loopback ports, bounded waits. Not a test itself; the tests live in `tests/e2e/`.
+//! loopback ports, waits bounded on tokio's (paused) clock. Not a test itself; see `tests/e2e/`.
 
 use std::net::{SocketAddr, UdpSocket};
 use std::time::Duration;
@@ -11,9 +11,47 @@ use propsonar_dialect::propsonar::{
     HEARTBEAT_DATA,
 };
 use propsonar_dialect::MavMessage;
+use propsonar_router::InternalLink;
+use tokio::time::timeout;
 
-/// Every wait in these tests gives up after this long.
+/// Every wait in these tests gives up after this long. The tests run on tokio's paused clock
+/// (`start_paused = true`): this is virtual time, which only advances once every task is idle, so
+/// a broken test fails after 5 virtual seconds instead of hanging, and no test waits for real.
 pub const TIMEOUT: Duration = Duration::from_secs(5);
+/// How often [`eventually`] looks at its condition again (virtual time).
+pub const POLL_INTERVAL: Duration = Duration::from_millis(10);
+
+/// The next frame the router sends to `link`; panics if none comes within [`TIMEOUT`].
+pub async fn next_frame(link: &mut InternalLink) -> Vec<u8> {
+    match timeout(TIMEOUT, link.rx.recv()).await {
+        Ok(Some(frame)) => frame.to_vec(),
+        Ok(None) => panic!("router closed the link"),
+        Err(_) => panic!("no frame on the internal link within {TIMEOUT:?}"),
+    }
+}
+
+/// Panics if the router sends `link` a frame within `wait`.
+pub async fn nothing_within(link: &mut InternalLink, wait: Duration) {
+    if let Ok(Some(frame)) = timeout(wait, link.rx.recv()).await {
+        panic!("unexpected frame {frame:02X?}");
+    }
+}
+
+/// Waits until `done` (an async check) says true, looking every [`POLL_INTERVAL`]; panics with
+/// `what` if it has not within [`TIMEOUT`].
+pub async fn eventually<F, Fut>(what: &str, mut done: F)
+where
+    F: FnMut() -> Fut,
+    Fut: std::future::Future<Output = bool>,
+{
+    let waited = timeout(TIMEOUT, async {
+        while !done().await {
+            tokio::time::sleep(POLL_INTERVAL).await;
+        }
+    })
+    .await;
+    assert!(waited.is_ok(), "{what} within {TIMEOUT:?}");
+}
 
 /// One MAVLink 2 frame of `message` from `sysid/compid`.
 pub fn frame(seq: u8, (sysid, compid): (u8, u8), message: &MavMessage) -> Vec<u8> {

@@ -1,11 +1,11 @@
 //! The router service with in-process components only (`InternalLink`, as the controller and the
-//! SITL pieces attach): raw frames in, the same bytes out where the rules send them.
+//! SITL pieces attach): raw frames in, the same bytes out where the rules send them. On tokio's
+//! paused clock: every wait is virtual and bounded.
 
 use std::time::Duration;
 
-use propsonar_router::{InternalLink, Router, RouterOptions, ServiceOptions};
-use propsonar_tests::{command, heartbeat, TIMEOUT};
-use tokio::time::timeout;
+use propsonar_router::{Router, RouterOptions, ServiceOptions};
+use propsonar_tests::{command, eventually, heartbeat, next_frame as next, nothing_within};
 
 fn router() -> Router {
     Router::spawn(ServiceOptions {
@@ -15,21 +15,7 @@ fn router() -> Router {
     })
 }
 
-async fn next(link: &mut InternalLink) -> Vec<u8> {
-    match timeout(TIMEOUT, link.rx.recv()).await {
-        Ok(Some(frame)) => frame.to_vec(),
-        Ok(None) => panic!("router closed the link"),
-        Err(_) => panic!("no frame within {TIMEOUT:?}"),
-    }
-}
-
-async fn nothing_within(link: &mut InternalLink, wait: Duration) {
-    if let Ok(Some(frame)) = timeout(wait, link.rx.recv()).await {
-        panic!("unexpected frame {frame:02X?}");
-    }
-}
-
-#[tokio::test]
+#[tokio::test(start_paused = true)]
 async fn internal_links_exchange_raw_frames_by_the_rules() {
     let router = router();
     let mut controller = router.add_internal_link("controller").await.expect("router runs");
@@ -62,18 +48,17 @@ async fn internal_links_exchange_raw_frames_by_the_rules() {
     router.shutdown().await;
 }
 
-#[tokio::test]
+#[tokio::test(start_paused = true)]
 async fn dropping_the_sender_detaches_the_link() {
     let router = router();
     let a = router.add_internal_link("a").await.expect("router runs");
     let mut b = router.add_internal_link("b").await.expect("router runs");
     drop(a.tx);
     let handle = router.handle();
-    let deadline = tokio::time::Instant::now() + TIMEOUT;
-    while handle.counters().await.expect("router runs").iter().any(|r| r.name == "a") {
-        assert!(tokio::time::Instant::now() < deadline, "link a never detached");
-        tokio::time::sleep(Duration::from_millis(10)).await;
-    }
+    eventually("link a detached", || async {
+        !handle.counters().await.expect("router runs").iter().any(|r| r.name == "a")
+    })
+    .await;
     b.tx.send(heartbeat(0, (2, 1))).await.expect("router takes frames");
     nothing_within(&mut b, Duration::from_millis(100)).await;
     router.shutdown().await;

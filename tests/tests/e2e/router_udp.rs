@@ -1,11 +1,15 @@
 //! The router service with real UDP links on 127.0.0.1: a server answers every peer it heard (not
-//! only the last) and forgets silent ones; a client sends to its remote and takes replies.
+//! only the last) and forgets silent ones; a client sends to its remote and takes replies. On
+//! tokio's paused clock: a loopback datagram is readable once `send` returns, and the clock only
+//! moves when every task is idle, so waits are virtual and bounded.
 
 use std::time::Duration;
 
 use propsonar_router::link::{self, LinkConfig, LinkSpec};
-use propsonar_router::{InternalLink, Router, RouterHandle, RouterOptions, ServiceOptions};
-use propsonar_tests::{distance, free_udp_port, heartbeat, loopback, TIMEOUT};
+use propsonar_router::{Router, RouterHandle, RouterOptions, ServiceOptions};
+use propsonar_tests::{
+    distance, eventually, free_udp_port, heartbeat, loopback, next_frame as next, TIMEOUT,
+};
 use tokio::net::UdpSocket;
 use tokio::time::timeout;
 
@@ -31,13 +35,6 @@ async fn silent(socket: &UdpSocket, wait: Duration) -> bool {
     timeout(wait, socket.recv(&mut buf)).await.is_err()
 }
 
-async fn next(link: &mut InternalLink) -> Vec<u8> {
-    match timeout(TIMEOUT, link.rx.recv()).await {
-        Ok(Some(frame)) => frame.to_vec(),
-        _ => panic!("no frame on the internal link within {TIMEOUT:?}"),
-    }
-}
-
 async fn peer(server_port: u16) -> UdpSocket {
     let socket = UdpSocket::bind("127.0.0.1:0").await.expect("bind a loopback port");
     socket.connect(loopback(server_port)).await.expect("set the default destination");
@@ -54,7 +51,7 @@ async fn links_named(handle: &RouterHandle, prefix: &str) -> usize {
         .count()
 }
 
-#[tokio::test]
+#[tokio::test(start_paused = true)]
 async fn udp_server_answers_every_peer_it_heard() {
     let router = router();
     let port = free_udp_port();
@@ -95,7 +92,7 @@ async fn udp_server_answers_every_peer_it_heard() {
     router.shutdown().await;
 }
 
-#[tokio::test]
+#[tokio::test(start_paused = true)]
 async fn udp_server_forgets_silent_peers() {
     let router = router();
     let port = free_udp_port();
@@ -109,17 +106,15 @@ async fn udp_server_forgets_silent_peers() {
     next(&mut sensor).await;
     assert_eq!(links_named(&router.handle(), "gcs/").await, 1);
     // Expiry runs once a second: within about 1.3 s the silent peer is gone.
-    let deadline = tokio::time::Instant::now() + TIMEOUT;
-    while links_named(&router.handle(), "gcs/").await > 0 {
-        assert!(tokio::time::Instant::now() < deadline, "silent peer never expired");
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
+    let handle = router.handle();
+    eventually("the silent peer expired", || async { links_named(&handle, "gcs/").await == 0 })
+        .await;
     sensor.tx.send(distance(0, (1, 158), 1)).await.expect("router takes frames");
     assert!(silent(&socket, Duration::from_millis(200)).await);
     router.shutdown().await;
 }
 
-#[tokio::test]
+#[tokio::test(start_paused = true)]
 async fn udp_client_sends_to_its_remote_and_takes_replies() {
     let router = router();
     let gcs = UdpSocket::bind("127.0.0.1:0").await.expect("bind a loopback port");

@@ -1,6 +1,8 @@
 //! A short wall-hold mission over UDP on 127.0.0.1 (random port): `propsonar mission`'s core on
 //! one router, the mock autopilot with the simulated acoustic sensor and rangefinder on another,
-//! for both autopilot flavours. Asserts the step metrics and the safety rules.
+//! for both autopilot flavours. Asserts the step metrics and the safety rules. On tokio's paused
+//! clock: the mission's 12 s are virtual (loopback datagrams are readable once sent, and the clock
+//! only jumps to the next timer when every task is idle), and the deadline is virtual too.
 
 use std::time::Duration;
 
@@ -34,7 +36,7 @@ distance_m = 0.2
 duration_s = 6
 "#;
 const WALL_NORTH_M: f64 = 3.0;
-/// The whole flight must end within this (12 s mission + engaging).
+/// The whole flight must end within this (12 s mission + engaging), virtual time.
 const DEADLINE: Duration = Duration::from_secs(30);
 
 fn router() -> Router {
@@ -145,13 +147,13 @@ fn check(flavour: Flavour, core: &CompanionCore, node: &SitlNode) {
     }
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[tokio::test(start_paused = true)]
 async fn ardupilot_flies_a_short_mission_over_udp_with_the_acoustic_sensor() {
     let (core, node) = fly(Flavour::ArduPilot).await;
     check(Flavour::ArduPilot, &core, &node);
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[tokio::test(start_paused = true)]
 async fn px4_flies_a_short_mission_over_udp_with_the_acoustic_sensor() {
     let (core, node) = fly(Flavour::Px4).await;
     check(Flavour::Px4, &core, &node);
