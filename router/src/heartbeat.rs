@@ -1,7 +1,8 @@
 //! The companion's own HEARTBEAT (MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, 1 Hz by
-//! default): a frame source fed with nothing, and the task that sends it over an internal link.
+//! default): a sans-IO timer core ([`Heartbeat`]) fed with time only, and the task that drives it
+//! over an internal link.
 
-use std::time::Duration;
+use propsonar_time::{Duration, Instant};
 
 use propsonar_dialect::frame::{FrameWriter, MAX_FRAME_LEN};
 use propsonar_dialect::propsonar::{
@@ -10,6 +11,7 @@ use propsonar_dialect::propsonar::{
 use propsonar_dialect::MavMessage;
 use serde::Deserialize;
 
+use crate::clock::Epoch;
 use crate::InternalLink;
 
 /// MAV_COMP_ID_ONBOARD_COMPUTER (common.xml): the companion computer's component id.
@@ -75,20 +77,69 @@ impl HeartbeatSource {
     }
 }
 
+/// A wake-up later than this after its due time counts as late: the next heartbeat is then a whole
+/// period after the late one (tokio's `interval` uses the same 5 ms tolerance).
+pub const LATE_TOLERANCE: Duration = Duration::from_millis(5);
+
+/// The heartbeat as a sans-IO timer: one frame due at the epoch, then one every period. Driven by
+/// [`Heartbeat::poll_timeout`], [`Heartbeat::handle_timeout`] and [`Heartbeat::poll_transmit`].
+#[derive(Debug)]
+pub struct Heartbeat {
+    source: HeartbeatSource,
+    period: Duration,
+    next_due: Instant,
+    queued: Option<Vec<u8>>,
+}
+
+impl Heartbeat {
+    /// The first heartbeat is due at the epoch (a component announces itself at once).
+    pub fn new(config: &HeartbeatConfig, period: Duration) -> Self {
+        Heartbeat {
+            source: HeartbeatSource::new(config.system_id, config.component_id),
+            period,
+            next_due: Instant::ZERO,
+            queued: None,
+        }
+    }
+
+    /// When the next heartbeat is due.
+    pub fn poll_timeout(&self) -> Option<Instant> {
+        Some(self.next_due)
+    }
+
+    /// Queues a heartbeat if one is due at `now`. On time, the next is due one period after this
+    /// one's due time (no drift); late by more than [`LATE_TOLERANCE`] (a loaded machine), one
+    /// period after `now`: a late heartbeat is never followed by a burst.
+    pub fn handle_timeout(&mut self, now: Instant) {
+        if now < self.next_due {
+            return;
+        }
+        self.queued = Some(self.source.next_frame());
+        let late = now - self.next_due > LATE_TOLERANCE;
+        self.next_due = if late { now + self.period } else { self.next_due + self.period };
+    }
+
+    /// The heartbeat frame queued by [`Heartbeat::handle_timeout`], if any.
+    pub fn poll_transmit(&mut self) -> Option<Vec<u8>> {
+        self.queued.take()
+    }
+}
+
 /// Sends a heartbeat every `period` over `link` until the router stops; frames routed to the
-/// heartbeat component are read and discarded.
+/// heartbeat component are read and discarded. Sleeps until the core's next timeout.
 pub async fn run(mut link: InternalLink, config: HeartbeatConfig, period: Duration) {
-    let mut source = HeartbeatSource::new(config.system_id, config.component_id);
-    let mut ticks = tokio::time::interval(period);
-    // A late tick (a loaded machine) must not be followed by a burst: never faster than the rate.
-    ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    let epoch = Epoch::now();
+    let mut heartbeat = Heartbeat::new(&config, period);
     loop {
-        tokio::select! {
-            _ = ticks.tick() => {
-                if link.tx.send(source.next_frame()).await.is_err() {
-                    return;
-                }
+        heartbeat.handle_timeout(epoch.instant());
+        while let Some(frame) = heartbeat.poll_transmit() {
+            if link.tx.send(frame).await.is_err() {
+                return;
             }
+        }
+        let due = heartbeat.poll_timeout().and_then(|at| epoch.to_tokio(at));
+        tokio::select! {
+            _ = Epoch::sleep_until(due) => {}
             frame = link.rx.recv() => {
                 if frame.is_none() {
                     return;
@@ -118,6 +169,38 @@ mod tests {
                 &[0, 0, 0, 0, 18, 8, 0, 4, 3][..usize::from(header.payload_len)]
             );
         }
+    }
+
+    /// Due times of the heartbeats a core driven at `wakes` sends (`None`: no heartbeat then).
+    fn sent_at(heartbeat: &mut Heartbeat, wakes_ms: &[u64]) -> Vec<Option<u64>> {
+        wakes_ms
+            .iter()
+            .map(|&t| {
+                heartbeat.handle_timeout(Instant::from_millis(t));
+                heartbeat.poll_transmit().map(|_| t)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn heartbeats_are_due_every_period_from_the_epoch() {
+        let period = Duration::from_millis(250);
+        let mut heartbeat = Heartbeat::new(&HeartbeatConfig::default(), period);
+        assert_eq!(heartbeat.poll_timeout(), Some(Instant::ZERO));
+        let sent = sent_at(&mut heartbeat, &[0, 100, 249, 250, 252, 500]);
+        assert_eq!(sent, [Some(0), None, None, Some(250), None, Some(500)]);
+        // Woken 2 ms late (within the tolerance): the next one keeps the schedule.
+        assert_eq!(sent_at(&mut heartbeat, &[752]), [Some(752)]);
+        assert_eq!(heartbeat.poll_timeout(), Some(Instant::from_millis(1_000)));
+    }
+
+    #[test]
+    fn a_late_heartbeat_is_not_followed_by_a_burst() {
+        let period = Duration::from_millis(1_000);
+        let mut heartbeat = Heartbeat::new(&HeartbeatConfig::default(), period);
+        // Woken 3.5 periods late: one heartbeat, the next one period later, not three at once.
+        let sent = sent_at(&mut heartbeat, &[3_500, 3_500, 4_000, 4_500]);
+        assert_eq!(sent, [Some(3_500), None, None, Some(4_500)]);
     }
 
     #[test]

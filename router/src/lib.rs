@@ -16,6 +16,8 @@ mod tests;
 pub mod trust;
 
 #[cfg(feature = "tokio")]
+pub mod clock;
+#[cfg(feature = "tokio")]
 pub mod config;
 #[cfg(feature = "tokio")]
 pub mod heartbeat;

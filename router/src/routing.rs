@@ -7,10 +7,12 @@
 //! an exact target heard on several links goes to the one heard most recently, so the target never
 //! gets it twice); unknown targets are dropped; everything else is broadcast.
 //! Signing and trust rules (see `signing` and `trust`) run before a frame may teach the table.
+//! Timers: [`RouterCore::poll_timeout`] says when [`RouterCore::handle_timeout`] is next due (the
+//! dedup window forgetting frames); everything else is decided when a frame arrives.
 
+use propsonar_time::{Duration, Instant};
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::Arc;
-use std::time::Duration;
 
 use super::counters::LinkCounters;
 use super::dedup::Dedup;
@@ -58,8 +60,8 @@ pub struct RouterOptions {
     pub forward_unknown: bool,
     /// Route pinning and who may command or report distances; off by default.
     pub trust: TrustOptions,
-    /// The signing clock (10 us units since 2015-01-01 UTC) at core time zero: the I/O side reads
-    /// the wall clock once at start, the core adds its own `now`.
+    /// The signing clock (10 us units since 2015-01-01 UTC) at core time zero (the driver's
+    /// epoch): the I/O side reads the wall clock once at start, the core adds its own `now`.
     pub signing_clock_at_start: u64,
 }
 
@@ -147,7 +149,7 @@ pub struct RouterCore {
     table: &'static MessageTable,
     links: BTreeMap<LinkId, LinkState>,
     /// (sysid, compid) -> links it was heard on, with the time it was last heard there.
-    routes: BTreeMap<(u8, u8), Vec<(LinkId, Duration)>>,
+    routes: BTreeMap<(u8, u8), Vec<(LinkId, Instant)>>,
     dedup: Dedup,
     next_id: u32,
     transmits: VecDeque<Transmit>,
@@ -265,7 +267,7 @@ impl RouterCore {
     }
 
     /// Routes one whole frame (an in-process component's, or a test's) and returns the decision.
-    pub fn handle_frame(&mut self, now: Duration, from: LinkId, bytes: &[u8]) -> Decision {
+    pub fn handle_frame(&mut self, now: Instant, from: LinkId, bytes: &[u8]) -> Decision {
         let frame = match Frame::parse(bytes, self.table) {
             Ok(frame) => frame,
             Err(e) => {
@@ -283,7 +285,7 @@ impl RouterCore {
     /// Feeds received bytes of link `from`: frames are reassembled across calls (streams) and each
     /// decision is queued for [`RouterCore::poll_transmit`]. `end_of_input` marks the end of a
     /// datagram: a frame never spans datagrams, so an incomplete tail is discarded.
-    pub fn handle_bytes(&mut self, now: Duration, from: LinkId, bytes: &[u8], end_of_input: bool) {
+    pub fn handle_bytes(&mut self, now: Instant, from: LinkId, bytes: &[u8], end_of_input: bool) {
         let Some(link) = self.links.get_mut(&from) else {
             return;
         };
@@ -315,8 +317,20 @@ impl RouterCore {
         self.transmits.pop_front()
     }
 
+    /// When [`RouterCore::handle_timeout`] must next be called: the moment the oldest frame the
+    /// dedup window remembers falls out of it. `None` with nothing to forget (dedup off or empty).
+    /// Routing decisions never wait on it: a late call only keeps memory a little longer.
+    pub fn poll_timeout(&self) -> Option<Instant> {
+        self.dedup.next_expiry()
+    }
+
+    /// Does what was due at `now`: forgets the frames that left the dedup window.
+    pub fn handle_timeout(&mut self, now: Instant) {
+        self.dedup.expire(now);
+    }
+
     /// The decision for one valid frame; updates the table and the counters.
-    fn route(&mut self, now: Duration, from: LinkId, frame: &Frame<'_>) -> (Verdict, Vec<LinkId>) {
+    fn route(&mut self, now: Instant, from: LinkId, frame: &Frame<'_>) -> (Verdict, Vec<LinkId>) {
         let header = *frame.header();
         let source = (header.sysid, header.compid);
         let Some(link) = self.links.get_mut(&from) else {
@@ -410,7 +424,7 @@ impl RouterCore {
 
     /// Drops an impostor's frame: counted on its link; a rate-limited WARN and a STATUSTEXT to the
     /// ground stations.
-    fn refuse_impostor(&mut self, now: Duration, from: LinkId, source: (u8, u8), pinned: LinkId) {
+    fn refuse_impostor(&mut self, now: Instant, from: LinkId, source: (u8, u8), pinned: LinkId) {
         if let Some(link) = self.links.get_mut(&from) {
             link.counters.rx_dropped += 1;
             link.counters.impostor += 1;
@@ -431,7 +445,7 @@ impl RouterCore {
 
     /// Queues the router's STATUSTEXT about `alert` for the ground-station links (every other
     /// outside link if none is marked as one), signed where the link signs.
-    fn queue_alert(&mut self, now: Duration, alert: &ImpostorAlert, claimant: &str) {
+    fn queue_alert(&mut self, now: Instant, alert: &ImpostorAlert, claimant: &str) {
         let text = format!("impostor {}/{} on {claimant}", alert.source.0, alert.source.1);
         let Some(bytes) = crate::trust::statustext_frame(
             self.trust.options().statustext_source,
@@ -479,7 +493,7 @@ impl RouterCore {
     /// removed and counted as a tx drop.
     fn sign_own(
         &mut self,
-        now: Duration,
+        now: Instant,
         from: LinkId,
         frame: &Frame<'_>,
         destinations: &mut Vec<LinkId>,
@@ -523,7 +537,7 @@ impl RouterCore {
         }
     }
 
-    fn learn(&mut self, now: Duration, from: LinkId, source: (u8, u8)) {
+    fn learn(&mut self, now: Instant, from: LinkId, source: (u8, u8)) {
         let heard = self.routes.entry(source).or_default();
         match heard.iter_mut().find(|(link, _)| *link == from) {
             Some(entry) => entry.1 = now,
@@ -557,7 +571,8 @@ impl RouterCore {
 }
 
 /// The signing clock at core time `now`: `at_start` plus `now` in 10 us units (capped to 48 bits).
-fn signing_clock(at_start: u64, now: Duration) -> u64 {
-    let units = u64::try_from(now.as_micros() / MICROS_PER_SIGNING_UNIT).unwrap_or(u64::MAX);
+fn signing_clock(at_start: u64, now: Instant) -> u64 {
+    let micros = now.since_epoch().as_micros();
+    let units = u64::try_from(micros / MICROS_PER_SIGNING_UNIT).unwrap_or(u64::MAX);
     at_start.saturating_add(units).min(propsonar_dialect::signing::MAX_TIMESTAMP)
 }

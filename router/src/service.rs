@@ -1,7 +1,8 @@
 //! The tokio side of the router: one task owns the [`RouterCore`]. Every link has its own bounded
 //! input queue into it and its own bounded output queue out of it, so a flooding, slow or hostile
 //! link loses its own frames (counted), never another link's. Control messages and shutdown travel
-//! apart from the data, so shutdown is never stuck behind a flood. Also the [`InternalLink`].
+//! apart from the data, so shutdown is never stuck behind a flood. Also the [`InternalLink`]. The
+//! task sleeps until the core's `poll_timeout` or the status line, whichever is first.
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
@@ -13,6 +14,7 @@ use tokio::task::JoinHandle;
 use tokio::time::Instant;
 
 use super::{LinkCounters, LinkId, LinkOptions, RouterCore, RouterOptions, Transmit};
+use crate::clock::Epoch;
 use crate::mavframe::MessageTable;
 use crate::tlog::TlogWriter;
 
@@ -284,7 +286,8 @@ struct Service {
     next_input: usize,
     wake: Arc<Notify>,
     tlog: Option<TlogWriter<std::io::BufWriter<std::fs::File>>>,
-    start: Instant,
+    /// Core time zero: when the task started.
+    epoch: Epoch,
 }
 
 impl Service {
@@ -346,10 +349,9 @@ impl Service {
                 let Ok(chunk) = self.inputs[at].rx.try_recv() else { break };
                 let link = self.inputs[at].link;
                 worked = true;
-                self.core.handle_bytes(self.start.elapsed(), link, &chunk.data, chunk.end_of_input);
-                while let Some(transmit) = self.core.poll_transmit() {
-                    self.deliver(transmit);
-                }
+                let now = self.epoch.instant();
+                self.core.handle_bytes(now, link, &chunk.data, chunk.end_of_input);
+                self.deliver_all();
                 if *stop.borrow() {
                     return true;
                 }
@@ -357,6 +359,23 @@ impl Service {
         }
         self.next_input = if count == 0 { 0 } else { (self.next_input + 1) % count };
         worked
+    }
+
+    /// Runs the core's timers if due; returns when they are next due (tokio time, `None` = never).
+    fn timers(&mut self) -> Option<Instant> {
+        let now = self.epoch.instant();
+        if self.core.poll_timeout().is_some_and(|due| due <= now) {
+            self.core.handle_timeout(now);
+            self.deliver_all();
+        }
+        self.core.poll_timeout().and_then(|due| self.epoch.to_tokio(due))
+    }
+
+    /// Delivers every decision the core has queued.
+    fn deliver_all(&mut self) {
+        while let Some(transmit) = self.core.poll_transmit() {
+            self.deliver(transmit);
+        }
     }
 
     /// Logs one decided frame and offers it to each destination's queue.
@@ -406,6 +425,7 @@ async fn run(
     mut control: mpsc::Receiver<Control>,
     mut shutdown: watch::Receiver<bool>,
 ) {
+    let epoch = Epoch::now();
     let start = Instant::now();
     let mut service = Service {
         core: RouterCore::new(options.routing.clone(), MessageTable::propsonar()),
@@ -414,7 +434,7 @@ async fn run(
         next_input: 0,
         wake: Arc::new(Notify::new()),
         tlog: options.tlog,
-        start,
+        epoch,
     };
     let status_period =
         if options.status_interval.is_zero() { NO_STATUS_PERIOD } else { options.status_interval };
@@ -430,12 +450,14 @@ async fn run(
             service.status();
             next_status = Instant::now().checked_add(status_period).unwrap_or(next_status);
         }
+        let core_due = service.timers();
         if service.input_round(&shutdown) {
             // Let link tasks run between rounds (they share the runtime's threads).
             tokio::task::yield_now().await;
             continue;
         }
         let wake = service.wake.clone();
+        let wake_at = core_due.map_or(next_status, |due| due.min(next_status));
         tokio::select! {
             biased;
             changed = shutdown.changed() => {
@@ -448,7 +470,7 @@ async fn run(
                 service.control(command);
             }
             _ = wake.notified() => {}
-            _ = tokio::time::sleep_until(next_status) => {}
+            _ = tokio::time::sleep_until(wake_at) => {}
         }
     }
     service.finish();

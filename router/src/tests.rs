@@ -1,6 +1,6 @@
 //! Routing-rule tests on the sans-IO core: literal frames, virtual time, no sockets.
 
-use std::time::Duration;
+use propsonar_time::{Duration, Instant};
 
 use super::*;
 use crate::mavframe::{frame_crc, MessageTable, MAX_FRAME_LEN};
@@ -49,8 +49,9 @@ fn link(name: &str) -> LinkOptions {
     LinkOptions { name: name.into(), ..LinkOptions::default() }
 }
 
-fn ms(t: u64) -> Duration {
-    Duration::from_millis(t)
+/// Core time `t` ms after the epoch.
+fn ms(t: u64) -> Instant {
+    Instant::from_millis(t)
 }
 
 /// Autopilot (1/1), ground station (255/190), sensor (1/158), each on its own link, each heard once.
@@ -162,7 +163,8 @@ fn two_links_seeing_one_system_make_no_loop_and_no_duplicate() {
 
 #[test]
 fn dedup_window_drops_the_second_copy_only_within_the_window() {
-    let options = RouterOptions { dedup_window: ms(100), ..RouterOptions::default() };
+    let options =
+        RouterOptions { dedup_window: Duration::from_millis(100), ..RouterOptions::default() };
     let Net { mut core, autopilot, gcs, sensor } = net(options);
     let radio = core.add_link(link("radio"));
     let frame = distance(9, 1, 158, 250);
@@ -179,11 +181,33 @@ fn dedup_window_drops_the_second_copy_only_within_the_window() {
 }
 
 #[test]
+fn the_dedup_timer_is_due_when_the_oldest_frame_leaves_the_window() {
+    let options =
+        RouterOptions { dedup_window: Duration::from_millis(100), ..RouterOptions::default() };
+    let Net { mut core, sensor, .. } = net(options);
+    // `net` routed three heartbeats at 0..2 ms: the first one is forgotten at 100 ms.
+    assert_eq!(core.poll_timeout(), Some(ms(100)));
+    core.handle_timeout(ms(99));
+    assert_eq!(core.poll_timeout(), Some(ms(100)), "nothing was due before 100 ms");
+    core.handle_timeout(ms(102));
+    assert_eq!(core.poll_timeout(), None, "all three heartbeats left the window");
+    let frame = distance(9, 1, 158, 250);
+    core.handle_frame(ms(200), sensor, &frame);
+    core.handle_frame(ms(250), sensor, &distance(10, 1, 158, 250));
+    assert_eq!(core.poll_timeout(), Some(ms(300)));
+    core.handle_timeout(ms(300));
+    assert_eq!(core.poll_timeout(), Some(ms(350)));
+    // Forgotten by the timer, the first frame's bytes are new again before any other frame came.
+    assert_eq!(core.handle_frame(ms(301), sensor, &frame).verdict, Verdict::Forwarded);
+}
+
+#[test]
 fn without_dedup_identical_frames_pass() {
     let Net { mut core, sensor, .. } = net(RouterOptions::default());
     let frame = distance(9, 1, 158, 250);
     assert_eq!(core.handle_frame(ms(10), sensor, &frame).verdict, Verdict::Forwarded);
     assert_eq!(core.handle_frame(ms(11), sensor, &frame).verdict, Verdict::Forwarded);
+    assert_eq!(core.poll_timeout(), None, "no dedup, no timer");
 }
 
 #[test]

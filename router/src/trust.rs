@@ -3,7 +3,8 @@
 //! command the vehicle or report distances. Not signing (see `signing`), not filters (`filter`).
 
 use std::collections::BTreeMap;
-use std::time::Duration;
+
+use propsonar_time::{Duration, Instant};
 
 use propsonar_dialect::propsonar::{MavSeverity, STATUSTEXT_DATA};
 // Deprecated messages (MISSION_ITEM, SET_MODE, ...) are still sent by older ground stations.
@@ -141,7 +142,7 @@ pub struct ImpostorAlert {
 #[derive(Debug, Clone, Copy)]
 struct Pin {
     link: LinkId,
-    last_heard: Duration,
+    last_heard: Instant,
 }
 
 /// The pins and the warning rate limit.
@@ -149,7 +150,7 @@ struct Pin {
 pub(crate) struct Trust {
     options: TrustOptions,
     pins: BTreeMap<(u8, u8), Pin>,
-    last_warning: Option<Duration>,
+    last_warning: Option<Instant>,
     suppressed: u64,
 }
 
@@ -185,7 +186,7 @@ impl Trust {
     /// for `takeover_after` moves. Returns the previous link when a pin moved.
     pub(crate) fn claim(
         &mut self,
-        now: Duration,
+        now: Instant,
         link: LinkId,
         source: (u8, u8),
         pin: bool,
@@ -201,7 +202,7 @@ impl Trust {
                 }
                 Ok(None)
             }
-            Some(p) if now.saturating_sub(p.last_heard) < takeover_after => {
+            Some(p) if now.saturating_duration_since(p.last_heard) < takeover_after => {
                 Err(Refusal::Impostor { pinned: p.link })
             }
             Some(p) => {
@@ -225,13 +226,12 @@ impl Trust {
     /// Counts an impostor frame; returns an alert when the rate limit lets one through.
     pub(crate) fn impostor(
         &mut self,
-        now: Duration,
+        now: Instant,
         source: (u8, u8),
         pinned: LinkId,
         claimant: LinkId,
     ) -> Option<ImpostorAlert> {
-        let due =
-            self.last_warning.is_none_or(|at| now.saturating_sub(at) >= self.options.warn_interval);
+        let due = self.last_warning.is_none_or(|at| now - at >= self.options.warn_interval);
         if !due {
             self.suppressed += 1;
             return None;
