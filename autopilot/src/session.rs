@@ -14,10 +14,11 @@
 
 use std::collections::VecDeque;
 
+use propsonar_dialect::commands::command_long;
 use propsonar_dialect::propsonar::{
     MavAutopilot, MavCmd, MavFrame, MavMessage, MavModeFlag, MavResult, MavSensorOrientation,
-    MavSeverity, MavState, MavType, PositionTargetTypemask as Mask, COMMAND_LONG_DATA,
-    DISTANCE_SENSOR_DATA, HEARTBEAT_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA, STATUSTEXT_DATA,
+    MavSeverity, MavState, MavType, PositionTargetTypemask as Mask, DISTANCE_SENSOR_DATA,
+    HEARTBEAT_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA, STATUSTEXT_DATA,
 };
 use propsonar_dialect::MavHeader;
 
@@ -531,19 +532,8 @@ impl AutopilotSession {
 
     fn push_command(&mut self, command: MavCmd, params: [f32; 7], confirmation: u8) {
         let Some((sys, comp, _)) = self.autopilot else { return };
-        self.outbox.push_back(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            param1: params[0],
-            param2: params[1],
-            param3: params[2],
-            param4: params[3],
-            param5: params[4],
-            param6: params[5],
-            param7: params[6],
-            command,
-            target_system: sys,
-            target_component: comp,
-            confirmation,
-        }));
+        let data = command_long(command, (sys, comp), params, confirmation);
+        self.outbox.push_back(MavMessage::COMMAND_LONG(data));
     }
 
     fn handle_ack(&mut self, now_s: f64, command: MavCmd, result: MavResult) {

@@ -12,9 +12,8 @@ use std::io::{Read, Write};
 use std::process::ExitCode;
 
 use propsonar_dialect::delay_series::{DelaySeriesLayout, DelaySeriesSlices};
-use propsonar_dialect::propsonar::{
-    MavState, PropsonarExtraction, PropsonarMethod, PropsonarStatusFlags, PROPSONAR_STATUS_DATA,
-};
+use propsonar_dialect::propsonar::MavState;
+use propsonar_dialect::samples;
 use propsonar_dialect::signing::{Signer, SigningKey, Verifier};
 use propsonar_dialect::{
     distance_sensor_from_estimate, encode, sensor_heartbeat, Decoder, DistanceSensorConfig,
@@ -149,24 +148,7 @@ fn sample_messages() -> Vec<(MavlinkVersion, MavMessage)> {
         id: 2,
         ..DistanceSensorConfig::default()
     };
-    let status = PROPSONAR_STATUS_DATA {
-        uptime_ms: 3_600_123,
-        sample_rate_hz: 48_000,
-        estimate_rate_hz: 23.4,
-        frame_len: 2048,
-        method: PropsonarMethod::PROPSONAR_METHOD_BEAM,
-        extraction: PropsonarExtraction::PROPSONAR_EXTRACTION_TRACKED,
-        flags: PropsonarStatusFlags::PROPSONAR_STATUS_FLAGS_DETECTED
-            | PropsonarStatusFlags::PROPSONAR_STATUS_FLAGS_DELAY_SERIES,
-        delay_s: 0.003_51,
-        distance_m: 0.6234,
-        quality: 87,
-        peak_sidelobe_db: 9.25,
-        mic_level_dbfs: [-23.5, -24.75],
-        clip_count: [3, 70_000],
-        cpu_load: 415,
-        dma_overruns: 2,
-    };
+    let status = samples::status();
     // A synthetic delay series with an echo peak near lag 170, sent as 300 elements in 3 slices.
     let series: Vec<f32> = (0..700)
         .map(|i| (i as f32 * 0.05).sin() * 0.1 + if i == 170 { 1.0 } else { 0.0 })
@@ -175,17 +157,7 @@ fn sample_messages() -> Vec<(MavlinkVersion, MavMessage)> {
     let mut messages = vec![
         (MavlinkVersion::V2, MavMessage::HEARTBEAT(heartbeat.clone())),
         (MavlinkVersion::V1, MavMessage::HEARTBEAT(heartbeat)),
-        (
-            MavlinkVersion::V2,
-            MavMessage::DISTANCE_SENSOR(distance_sensor_from_estimate(
-                &DistanceSensorConfig::default(),
-                1234,
-                0.6234,
-                87,
-                4.0e-4,
-                true,
-            )),
-        ),
+        (MavlinkVersion::V2, MavMessage::DISTANCE_SENSOR(samples::distance_sensor())),
         (
             MavlinkVersion::V2,
             MavMessage::DISTANCE_SENSOR(distance_sensor_from_estimate(

@@ -5,9 +5,8 @@
 
 use propsonar_dialect::delay_series::{DelaySeriesLayout, DelaySeriesSlices, SLICE_CAPACITY};
 use propsonar_dialect::params;
-use propsonar_dialect::propsonar::{
-    MavState, PropsonarExtraction, PropsonarMethod, PropsonarStatusFlags, PROPSONAR_STATUS_DATA,
-};
+use propsonar_dialect::propsonar::MavState;
+use propsonar_dialect::samples;
 use propsonar_dialect::{
     distance_sensor_from_estimate, encode, sensor_heartbeat, DistanceSensorConfig, MavHeader,
     MavMessage, MavlinkVersion, MAX_FRAME_LEN,
@@ -46,23 +45,7 @@ fn main() {
         1.0e-4,
         true,
     ));
-    let status = MavMessage::PROPSONAR_STATUS(PROPSONAR_STATUS_DATA {
-        uptime_ms: 1,
-        sample_rate_hz: 48_000,
-        estimate_rate_hz: 23.4,
-        frame_len: 2048,
-        method: PropsonarMethod::PROPSONAR_METHOD_CHANNEL,
-        extraction: PropsonarExtraction::PROPSONAR_EXTRACTION_TRACKED,
-        flags: PropsonarStatusFlags::PROPSONAR_STATUS_FLAGS_DETECTED,
-        delay_s: 0.0035,
-        distance_m: 0.6,
-        quality: 80,
-        peak_sidelobe_db: 9.0,
-        mic_level_dbfs: [-20.0, -21.0],
-        clip_count: [1, 1],
-        cpu_load: 400,
-        dma_overruns: 1,
-    });
+    let status = MavMessage::PROPSONAR_STATUS(samples::status());
     let rate_hz = f64::from(params::RATE_HZ.default);
     let status_hz = f64::from(params::STATUS_RATE_HZ.default);
     let base = [

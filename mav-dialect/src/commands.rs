@@ -24,6 +24,30 @@ pub const INTERVAL_DEFAULT: f32 = 0.0;
 /// SET_MESSAGE_INTERVAL param2: stop sending the message.
 pub const INTERVAL_DISABLE: f32 = -1.0;
 
+/// A COMMAND_LONG to `target` (sysid, compid) with `params` as param1..=param7: the one place
+/// the seven params are spelled out (the companion's autopilot session and the tests use it).
+pub fn command_long(
+    command: MavCmd,
+    target: (u8, u8),
+    params: [f32; 7],
+    confirmation: u8,
+) -> COMMAND_LONG_DATA {
+    let [param1, param2, param3, param4, param5, param6, param7] = params;
+    COMMAND_LONG_DATA {
+        param1,
+        param2,
+        param3,
+        param4,
+        param5,
+        param6,
+        param7,
+        command,
+        target_system: target.0,
+        target_component: target.1,
+        confirmation,
+    }
+}
+
 /// What a COMMAND_LONG asks the sensor to do.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SensorCommand {

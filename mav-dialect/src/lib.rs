@@ -43,6 +43,7 @@ pub mod frame;
 pub mod frame_view;
 pub mod heartbeat;
 pub mod params;
+pub mod samples;
 pub mod scanner;
 pub mod signing;
 

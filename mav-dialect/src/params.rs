@@ -112,7 +112,7 @@ pub fn index_of(name: &str) -> Option<u16> {
     ALL.iter().position(|def| def.name == name).and_then(|i| u16::try_from(i).ok())
 }
 
-/// Shorthand for the table below.
+/// Shorthand for the table below: a writable INT32 parameter.
 const fn int(
     name: &'static str,
     default: f32,
@@ -121,19 +121,10 @@ const fn int(
     units: &'static str,
     description: &'static str,
 ) -> ParamDef {
-    ParamDef {
-        name,
-        kind: ParamKind::Int32,
-        default,
-        min,
-        max,
-        units,
-        read_only: false,
-        description,
-    }
+    ParamDef { kind: ParamKind::Int32, ..real(name, default, min, max, units, description) }
 }
 
-/// Shorthand for the table below.
+/// Shorthand for the table below: a writable REAL32 parameter.
 const fn real(
     name: &'static str,
     default: f32,
@@ -142,16 +133,8 @@ const fn real(
     units: &'static str,
     description: &'static str,
 ) -> ParamDef {
-    ParamDef {
-        name,
-        kind: ParamKind::Real32,
-        default,
-        min,
-        max,
-        units,
-        read_only: false,
-        description,
-    }
+    let kind = ParamKind::Real32;
+    ParamDef { name, kind, default, min, max, units, read_only: false, description }
 }
 
 /// Delay estimator: 0 = beam (paper, Algorithm 1), 1 = channel (baseline). PROPSONAR_METHOD values.

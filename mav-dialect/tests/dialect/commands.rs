@@ -1,25 +1,13 @@
 //! COMMAND_LONG classification: what the sensor accepts, refuses, or ignores as not its own.
 
-use propsonar_dialect::commands::{classify, CommandRefusal, SensorCommand};
+use propsonar_dialect::commands::{classify, command_long, CommandRefusal, SensorCommand};
 use propsonar_dialect::propsonar::{MavCmd, COMMAND_LONG_DATA};
 
 const SYS: u8 = 1;
 const COMP: u8 = 158;
 
 fn cmd(command: MavCmd, target_component: u8, params: [f32; 7]) -> COMMAND_LONG_DATA {
-    COMMAND_LONG_DATA {
-        param1: params[0],
-        param2: params[1],
-        param3: params[2],
-        param4: params[3],
-        param5: params[4],
-        param6: params[5],
-        param7: params[6],
-        command,
-        target_system: SYS,
-        target_component,
-        confirmation: 0,
-    }
+    command_long(command, (SYS, target_component), params, 0)
 }
 
 #[test]

@@ -2,9 +2,9 @@
 //! computed here by hand (MAVLink's x25 CRC, bit for bit as in the spec), not by the crate.
 
 use propsonar_dialect::propsonar::DISTANCE_SENSOR_DATA;
+use propsonar_dialect::samples;
 use propsonar_dialect::{
-    distance_sensor_from_estimate, encode, Decoder, DistanceSensorConfig, MavHeader, MavMessage,
-    MavlinkVersion, MessageData, MAX_FRAME_LEN,
+    encode, Decoder, MavHeader, MavMessage, MavlinkVersion, MessageData, MAX_FRAME_LEN,
 };
 
 /// DISTANCE_SENSOR from (default config, t = 1234 ms, 0.6234 m, quality 87, 4e-4 m^2, detected),
@@ -90,14 +90,7 @@ fn golden_crc_matches_hand_computation() {
 
 #[test]
 fn encoder_writes_the_golden_frame() {
-    let msg = distance_sensor_from_estimate(
-        &DistanceSensorConfig::default(),
-        1234,
-        0.6234,
-        87,
-        4.0e-4,
-        true,
-    );
+    let msg = samples::distance_sensor();
     let header = MavHeader { system_id: 1, component_id: 158, sequence: 7 };
     let mut buf = [0u8; MAX_FRAME_LEN];
     let len = encode(MavlinkVersion::V2, header, &MavMessage::DISTANCE_SENSOR(msg), &mut buf)

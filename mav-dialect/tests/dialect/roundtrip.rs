@@ -2,35 +2,14 @@
 //! MAVLink 2, and in MAVLink 1 where the id fits; frames fed one byte at a time and in chunks.
 
 use propsonar_dialect::propsonar::{
-    MavDistanceSensor, MavSensorOrientation, MavState, PropsonarExtraction, PropsonarMethod,
-    PropsonarStatusFlags, DISTANCE_SENSOR_DATA, HEARTBEAT_DATA, PROPSONAR_DELAY_SERIES_DATA,
-    PROPSONAR_STATUS_DATA,
+    MavDistanceSensor, MavSensorOrientation, MavState, DISTANCE_SENSOR_DATA, HEARTBEAT_DATA,
+    PROPSONAR_DELAY_SERIES_DATA,
 };
+use propsonar_dialect::samples;
 use propsonar_dialect::{
     encode, sensor_heartbeat, Decoder, EncodeError, FrameWriter, MavHeader, MavMessage,
     MavlinkVersion, Message, MAX_FRAME_LEN,
 };
-
-fn status() -> PROPSONAR_STATUS_DATA {
-    PROPSONAR_STATUS_DATA {
-        uptime_ms: 123_456_789,
-        sample_rate_hz: 48_000,
-        estimate_rate_hz: 23.4,
-        frame_len: 2048,
-        method: PropsonarMethod::PROPSONAR_METHOD_CHANNEL,
-        extraction: PropsonarExtraction::PROPSONAR_EXTRACTION_TRACKED,
-        flags: PropsonarStatusFlags::PROPSONAR_STATUS_FLAGS_DETECTED
-            | PropsonarStatusFlags::PROPSONAR_STATUS_FLAGS_CLIPPING,
-        delay_s: 0.003_51,
-        distance_m: 0.62,
-        quality: 87,
-        peak_sidelobe_db: 9.25,
-        mic_level_dbfs: [-23.5, -24.75],
-        clip_count: [3, 70_000],
-        cpu_load: 415,
-        dma_overruns: 2,
-    }
-}
 
 fn delay_series() -> PROPSONAR_DELAY_SERIES_DATA {
     let mut data = [0u8; 128];
@@ -75,7 +54,7 @@ fn heartbeat() -> HEARTBEAT_DATA {
 
 fn messages() -> Vec<MavMessage> {
     vec![
-        MavMessage::PROPSONAR_STATUS(status()),
+        MavMessage::PROPSONAR_STATUS(samples::status()),
         MavMessage::PROPSONAR_DELAY_SERIES(delay_series()),
         MavMessage::DISTANCE_SENSOR(distance_sensor()),
         MavMessage::HEARTBEAT(heartbeat()),
@@ -143,7 +122,7 @@ fn v1_round_trips_for_8bit_ids_and_refuses_custom_ids() {
         };
     assert_eq!((current_distance, signal_quality, horizontal_fov), (62, 0, 0.0));
 
-    let status = MavMessage::PROPSONAR_STATUS(status());
+    let status = MavMessage::PROPSONAR_STATUS(samples::status());
     assert_eq!(
         encode(MavlinkVersion::V1, header(0), &status, &mut buf),
         Err(EncodeError::MessageIdTooLargeForV1 { msg_id: 53_100 })
