@@ -7,19 +7,13 @@ use crate::mavframe::FrameHeader;
 
 /// One direction's filter of a link (what it may receive from, or send to, the router).
 #[derive(Debug, Clone, Default, PartialEq, Eq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Filter {
-    #[serde(default)]
     pub allow_msg_ids: Vec<u32>,
-    #[serde(default)]
     pub block_msg_ids: Vec<u32>,
-    #[serde(default)]
     pub allow_src_systems: Vec<u8>,
-    #[serde(default)]
     pub block_src_systems: Vec<u8>,
-    #[serde(default)]
     pub allow_src_components: Vec<u8>,
-    #[serde(default)]
     pub block_src_components: Vec<u8>,
 }
 

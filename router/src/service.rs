@@ -396,23 +396,14 @@ impl Service {
         }
     }
 
-    fn status(&mut self) {
+    /// Logs every link's counters after `label` and flushes the tlog (a failed flush ends logging).
+    fn status(&mut self, label: &str) {
         self.fold_overflow();
-        tracing::info!("status: {}", self.core.status_line());
+        tracing::info!("{label}: {}", self.core.status_line());
         if let Some(tlog) = self.tlog.as_mut() {
             if let Err(e) = tlog.flush() {
                 tracing::warn!("tlog flush failed, logging stops: {e}");
                 self.tlog = None;
-            }
-        }
-    }
-
-    fn finish(&mut self) {
-        self.fold_overflow();
-        tracing::info!("final status: {}", self.core.status_line());
-        if let Some(tlog) = self.tlog.as_mut() {
-            if let Err(e) = tlog.flush() {
-                tracing::warn!("tlog flush failed: {e}");
             }
         }
     }
@@ -447,7 +438,7 @@ async fn run(
             service.control(command);
         }
         if Instant::now() >= next_status {
-            service.status();
+            service.status("status");
             next_status = Instant::now().checked_add(status_period).unwrap_or(next_status);
         }
         let core_due = service.timers();
@@ -473,5 +464,5 @@ async fn run(
             _ = tokio::time::sleep_until(wake_at) => {}
         }
     }
-    service.finish();
+    service.status("final status");
 }
