@@ -10,10 +10,11 @@ use propsonar_dialect::propsonar::{
 use propsonar_dialect::{DecodedFrame, Decoder, FrameBuf, FrameWriter, MessageData, MAX_FRAME_LEN};
 
 use propsonar_dsp::{Estimate, Estimator, Method, MicroFft};
+use propsonar_time::{Duration, Instant};
 
 use crate::audio::{FrameAssembler, FrameLevels, SILENCE_DBFS};
 use crate::calibration::{self, Calibration};
-use crate::led::{LedState, CLIP_HOLD_MS, NO_AUDIO_TIMEOUT_MS};
+use crate::led::{LedState, CLIP_HOLD, NO_AUDIO_TIMEOUT};
 use crate::params::{cal_state, idx, Applies, Params, PARAM_COUNT};
 use crate::storage::{self, CalibrationMeta, STORE_CAPACITY};
 use crate::telemetry::{self, PROGRESS_NONE};
@@ -28,10 +29,10 @@ pub type FirmwareEstimator = Estimator<MicroFft, MAX_FRAME>;
 /// 11 293 920 Hz MCLK) over 256 (MCLK = 256 fs).
 pub const TEENSY_SAMPLE_RATE_HZ: f32 = 44_116.875;
 /// HEARTBEAT period (MAVLink: every component, 1 Hz).
-pub const HEARTBEAT_PERIOD_MS: u32 = 1000;
+pub const HEARTBEAT_PERIOD: Duration = Duration::from_secs(1);
 /// Quiet time after the last PARAM_SET before the parameters are written to flash (one write
 /// for a burst of sets, as QGC sends them).
-pub const PERSIST_DEBOUNCE_MS: u32 = 500;
+pub const PERSIST_DEBOUNCE: Duration = Duration::from_millis(500);
 /// Parameters sent per `poll` while answering PARAM_REQUEST_LIST (keeps the queue from
 /// overflowing: ~0.4 kB per poll).
 const PARAM_BURST: usize = 10;
@@ -63,26 +64,33 @@ pub enum Port {
     Usb = 1,
 }
 
-/// A periodic message: due when `now` reaches `next`.
+/// A periodic message: due when `now` reaches `next` (the first one at the first poll).
 #[derive(Debug, Clone, Copy, Default)]
 struct Every {
-    next_ms: u32,
+    next: Instant,
 }
 
 impl Every {
-    fn due(&mut self, now_ms: u32, rate_hz: f32) -> bool {
-        if rate_hz <= 0.0 || (now_ms.wrapping_sub(self.next_ms) as i32) < 0 {
+    /// The period of `rate_hz`, or `None` (never due) for a rate of zero or below.
+    fn period(rate_hz: f32) -> Option<Duration> {
+        // `as` saturates: a vanishing rate gives the longest period, never a panic.
+        (rate_hz > 0.0).then(|| Duration::from_nanos((1e9 / f64::from(rate_hz)) as u64))
+    }
+
+    fn due(&mut self, now: Instant, period: Option<Duration>) -> bool {
+        let Some(period) = period else { return false };
+        if now < self.next {
             return false;
         }
-        let period = (1000.0 / rate_hz) as u32;
         // Keep the phase unless we fell behind by more than a period.
-        let next = self.next_ms.wrapping_add(period);
-        self.next_ms = if (now_ms.wrapping_sub(next) as i32) >= 0 {
-            now_ms.wrapping_add(period)
-        } else {
-            next
-        };
+        let next = self.next + period;
+        self.next = if now >= next { now + period } else { next };
         true
+    }
+
+    /// When [`Every::due`] will next say yes (`None`: never, at this period).
+    fn timeout(&self, period: Option<Duration>) -> Option<Instant> {
+        period.map(|_| self.next)
     }
 }
 
@@ -108,17 +116,17 @@ pub struct App<'e> {
     levels: FrameLevels,
     clip_total: [u32; 2],
     clipped_since_status: bool,
-    last_sound_ms: Option<u32>,
-    last_clip_ms: Option<u32>,
+    last_sound: Option<Instant>,
+    last_clip: Option<Instant>,
     heartbeat: Every,
     status: Every,
     series: Every,
     series_sequence: u16,
     estimates_since_status: u32,
-    last_status_ms: Option<u32>,
+    last_status: Option<Instant>,
     estimate_rate_hz: f32,
     param_stream: Option<usize>,
-    dirty_since_ms: Option<u32>,
+    dirty_since: Option<Instant>,
     persist_image: [u8; STORE_CAPACITY],
     persist_pending: Option<usize>,
     persist_failures: u32,
@@ -126,7 +134,8 @@ pub struct App<'e> {
     refused_senders: u32,
     dma_overruns: u32,
     cpu_load_permille: u16,
-    now_ms: u32,
+    /// The latest time the board passed in.
+    now: Instant,
 }
 
 impl core::fmt::Debug for App<'_> {
@@ -187,17 +196,17 @@ impl<'e> App<'e> {
             levels: FrameLevels { rms_dbfs: [SILENCE_DBFS; 2], clipped: [0; 2] },
             clip_total: [0; 2],
             clipped_since_status: false,
-            last_sound_ms: None,
-            last_clip_ms: None,
+            last_sound: None,
+            last_clip: None,
             heartbeat: Every::default(),
             status: Every::default(),
             series: Every::default(),
             series_sequence: 0,
             estimates_since_status: 0,
-            last_status_ms: None,
+            last_status: None,
             estimate_rate_hz: 0.0,
             param_stream: None,
-            dirty_since_ms: None,
+            dirty_since: None,
             persist_image: [0; STORE_CAPACITY],
             persist_pending: None,
             persist_failures: 0,
@@ -205,7 +214,7 @@ impl<'e> App<'e> {
             refused_senders: 0,
             dma_overruns: 0,
             cpu_load_permille: 0,
-            now_ms: 0,
+            now: Instant::ZERO,
         };
         let usable =
             baseline_meta.is_some_and(|m| m == app.calibration_meta()) && app.baseline_len > 0;
@@ -254,9 +263,9 @@ impl<'e> App<'e> {
         &mut self.tx[port as usize]
     }
 
-    /// Interleaved (front, rear) I2S slots of one DMA block, received at `now_ms`.
-    pub fn on_audio(&mut self, now_ms: u32, slots: &[u32]) {
-        self.now_ms = now_ms;
+    /// Interleaved (front, rear) I2S slots of one DMA block, received at `now`.
+    pub fn on_audio(&mut self, now: Instant, slots: &[u32]) {
+        self.now = now;
         // Frames complete inside the assembler's callback; they are collected and handled after
         // it (a DMA block of 1024 frames completes at most 2 estimator frames at hop >= 512).
         let mut done: heapless::Vec<(Estimate, FrameLevels), 8> = heapless::Vec::new();
@@ -286,7 +295,7 @@ impl<'e> App<'e> {
             self.report_calibration_progress();
         }
         for (est, levels) in done {
-            self.on_estimate(now_ms, est, levels);
+            self.on_estimate(now, est, levels);
         }
     }
 
@@ -301,28 +310,28 @@ impl<'e> App<'e> {
         self.cpu_load_permille = permille.min(1000);
     }
 
-    fn on_estimate(&mut self, now_ms: u32, est: Estimate, levels: FrameLevels) {
+    fn on_estimate(&mut self, now: Instant, est: Estimate, levels: FrameLevels) {
         self.last = Some(est);
         self.levels = levels;
         for (total, &c) in self.clip_total.iter_mut().zip(levels.clipped.iter()) {
             *total = total.wrapping_add(c);
         }
         if levels.clipped.iter().any(|&c| c > 0) {
-            self.last_clip_ms = Some(now_ms);
+            self.last_clip = Some(now);
             self.clipped_since_status = true;
         }
         if levels.rms_dbfs.iter().any(|&l| l > SILENCE_DBFS) {
-            self.last_sound_ms = Some(now_ms);
+            self.last_sound = Some(now);
         }
         self.estimates_since_status += 1;
-        let msg = telemetry::distance_sensor(&self.params, &est, now_ms);
+        let msg = telemetry::distance_sensor(&self.params, &est, now);
         self.send(&msg);
     }
 
     /// Bytes received on `port`. Malformed frames, frames for others and unknown messages are
     /// dropped (and counted by the port's decoder).
-    pub fn on_bytes(&mut self, now_ms: u32, port: Port, bytes: &[u8]) {
-        self.now_ms = now_ms;
+    pub fn on_bytes(&mut self, now: Instant, port: Port, bytes: &[u8]) {
+        self.now = now;
         // The decoder borrows the input while it yields frames; collect, then handle. A frame is
         // at least 8 bytes, so a 64-byte chunk completes at most 8 (plus one buffered before).
         for chunk in bytes.chunks(64) {
@@ -342,17 +351,18 @@ impl<'e> App<'e> {
     }
 
     /// Periodic work: heartbeat, status, delay series, parameter streaming, persistence.
-    pub fn poll(&mut self, now_ms: u32) {
-        self.now_ms = now_ms;
-        if self.heartbeat.due(now_ms, 1000.0 / HEARTBEAT_PERIOD_MS as f32) {
+    /// Nothing is due before [`App::poll_timeout`].
+    pub fn poll(&mut self, now: Instant) {
+        self.now = now;
+        if self.heartbeat.due(now, Some(HEARTBEAT_PERIOD)) {
             let hb = telemetry::heartbeat(self.mav_state());
             self.send(&hb);
         }
-        if self.status.due(now_ms, self.params.status_rate_hz()) {
-            self.send_status(now_ms);
+        if self.status.due(now, self.status_period()) {
+            self.send_status(now);
         }
-        if self.last.is_some() && self.series.due(now_ms, self.params.series_rate_hz()) {
-            self.send_delay_series(now_ms);
+        if self.series.due(now, self.series_period()) {
+            self.send_delay_series(now);
         }
         if let Some(next) = self.param_stream {
             let end = (next + PARAM_BURST).min(PARAM_COUNT);
@@ -361,29 +371,59 @@ impl<'e> App<'e> {
             }
             self.param_stream = (end < PARAM_COUNT).then_some(end);
         }
-        let debounced =
-            self.dirty_since_ms.is_some_and(|t| now_ms.wrapping_sub(t) >= PERSIST_DEBOUNCE_MS);
-        let before_reboot = self.reboot_requested && self.dirty_since_ms.is_some();
-        if self.persist_pending.is_none() && (debounced || before_reboot) {
+        if self.persist_timeout().is_some_and(|t| now >= t) {
             self.prepare_persist();
         }
     }
 
-    /// The LED state at `now_ms`.
-    pub fn led_state(&self, now_ms: u32) -> LedState {
-        let recent =
-            |t: Option<u32>, window: u32| t.is_some_and(|t| now_ms.wrapping_sub(t) <= window);
-        match self.last_sound_ms {
-            None if now_ms < NO_AUDIO_TIMEOUT_MS => LedState::Booting,
+    /// The earliest instant at which [`App::poll`] has something to do (a HEARTBEAT, a status,
+    /// a delay series, parameters to stream, a record to persist): a board may sleep until then
+    /// or the next interrupt. An instant not after the latest `now` means "poll now". Never
+    /// `None` while the heartbeat runs; input (`on_audio`, `on_bytes`) can make it earlier.
+    pub fn poll_timeout(&self) -> Option<Instant> {
+        let streaming = self.param_stream.map(|_| self.now);
+        [
+            self.heartbeat.timeout(Some(HEARTBEAT_PERIOD)),
+            self.status.timeout(self.status_period()),
+            self.series.timeout(self.series_period()),
+            streaming,
+            self.persist_timeout(),
+        ]
+        .into_iter()
+        .flatten()
+        .min()
+    }
+
+    fn status_period(&self) -> Option<Duration> {
+        Every::period(self.params.status_rate_hz())
+    }
+
+    /// The delay series streams once there is an estimate to take it from.
+    fn series_period(&self) -> Option<Duration> {
+        self.last.and(Every::period(self.params.series_rate_hz()))
+    }
+
+    /// When the parameters are to be written: a debounce period after the last change, or at
+    /// once before a commanded reboot; `None` while a write is under way or nothing changed.
+    fn persist_timeout(&self) -> Option<Instant> {
+        let since = self.dirty_since.filter(|_| self.persist_pending.is_none())?;
+        Some(if self.reboot_requested { self.now } else { since + PERSIST_DEBOUNCE })
+    }
+
+    /// The LED state at `now`.
+    pub fn led_state(&self, now: Instant) -> LedState {
+        let recent = |t: Option<Instant>, window: Duration| t.is_some_and(|t| now - t <= window);
+        match self.last_sound {
+            None if now.since_epoch() < NO_AUDIO_TIMEOUT => LedState::Booting,
             None => LedState::NoAudio,
-            Some(_) if !recent(self.last_sound_ms, NO_AUDIO_TIMEOUT_MS) => LedState::NoAudio,
-            Some(_) if recent(self.last_clip_ms, CLIP_HOLD_MS) => LedState::Clipping,
+            Some(_) if !recent(self.last_sound, NO_AUDIO_TIMEOUT) => LedState::NoAudio,
+            Some(_) if recent(self.last_clip, CLIP_HOLD) => LedState::Clipping,
             Some(_) => LedState::Running,
         }
     }
 
-    pub fn led_on(&self, now_ms: u32) -> bool {
-        self.led_state(now_ms).is_on(now_ms)
+    pub fn led_on(&self, now: Instant) -> bool {
+        self.led_state(now).is_on(now)
     }
 
     /// The record to write to flash, once per burst of changes; answer with
@@ -396,23 +436,23 @@ impl<'e> App<'e> {
     pub fn on_persisted(&mut self, ok: bool) {
         self.persist_pending = None;
         if ok {
-            self.dirty_since_ms = None;
+            self.dirty_since = None;
         } else {
             self.persist_failures = self.persist_failures.wrapping_add(1);
             // Try again after another debounce period.
-            self.dirty_since_ms = Some(self.now_ms);
+            self.dirty_since = Some(self.now);
         }
     }
 
     /// True once a reboot was commanded and nothing is left to persist (or persisting failed
     /// repeatedly: a reboot must not be held hostage by a broken flash).
     pub fn take_reboot_request(&mut self) -> bool {
-        let nothing_pending = self.dirty_since_ms.is_none() && self.persist_pending.is_none();
+        let nothing_pending = self.dirty_since.is_none() && self.persist_pending.is_none();
         self.reboot_requested && (nothing_pending || self.persist_failures >= 3)
     }
 
     fn mav_state(&self) -> MavState {
-        match self.led_state(self.now_ms) {
+        match self.led_state(self.now) {
             LedState::Booting => MavState::MAV_STATE_BOOT,
             LedState::NoAudio => MavState::MAV_STATE_CRITICAL,
             LedState::Running | LedState::Clipping => MavState::MAV_STATE_ACTIVE,
@@ -420,7 +460,7 @@ impl<'e> App<'e> {
     }
 
     fn mark_dirty(&mut self) {
-        self.dirty_since_ms = Some(self.now_ms);
+        self.dirty_since = Some(self.now);
     }
 
     fn prepare_persist(&mut self) {
@@ -433,7 +473,7 @@ impl<'e> App<'e> {
                 // Cannot happen with the table's size (tested); never retry a record that
                 // does not fit.
                 self.persist_failures = self.persist_failures.wrapping_add(1);
-                self.dirty_since_ms = None;
+                self.dirty_since = None;
             }
         }
     }
@@ -463,18 +503,17 @@ impl<'e> App<'e> {
         }
     }
 
-    fn send_status(&mut self, now_ms: u32) {
-        if let Some(t) = self.last_status_ms {
-            let elapsed = now_ms.wrapping_sub(t);
-            if elapsed > 0 {
-                self.estimate_rate_hz =
-                    self.estimates_since_status as f32 * 1000.0 / elapsed as f32;
+    fn send_status(&mut self, now: Instant) {
+        if let Some(t) = self.last_status {
+            let elapsed_s = (now - t).as_secs_f32();
+            if elapsed_s > 0.0 {
+                self.estimate_rate_hz = self.estimates_since_status as f32 / elapsed_s;
             }
         }
         self.estimates_since_status = 0;
-        self.last_status_ms = Some(now_ms);
+        self.last_status = Some(now);
         let st = telemetry::status(&telemetry::StatusInputs {
-            now_ms,
+            now,
             sample_rate_hz: self.board.sample_rate_hz,
             estimate_rate_hz: self.estimate_rate_hz,
             estimator: self.estimator,
@@ -491,14 +530,14 @@ impl<'e> App<'e> {
         self.send(&st);
     }
 
-    fn send_delay_series(&mut self, now_ms: u32) {
+    fn send_delay_series(&mut self, now: Instant) {
         let mut msgs: heapless::Vec<OutMessage, 32> = heapless::Vec::new();
         for slice in telemetry::delay_series(
             &self.params,
             self.estimator,
             self.board.sample_rate_hz,
             self.series_sequence,
-            now_ms,
+            now,
         ) {
             let _ = msgs.push(OutMessage::PROPSONAR_DELAY_SERIES(slice));
         }
@@ -747,10 +786,10 @@ impl<'e> App<'e> {
             }
             DISTANCE_SENSOR_DATA::ID => {
                 let Some(est) = self.last else { return MavResult::MAV_RESULT_DENIED };
-                let msg = telemetry::distance_sensor(&self.params, &est, self.now_ms);
+                let msg = telemetry::distance_sensor(&self.params, &est, self.now);
                 self.send(&msg);
             }
-            PROPSONAR_STATUS_DATA::ID => self.send_status(self.now_ms),
+            PROPSONAR_STATUS_DATA::ID => self.send_status(self.now),
             AUTOPILOT_VERSION_DATA::ID => self.send(&telemetry::autopilot_version(VERSION)),
             _ => return MavResult::MAV_RESULT_DENIED,
         }

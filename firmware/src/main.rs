@@ -24,11 +24,11 @@ fn main() -> ! {
     hw.audio.start();
 
     loop {
-        let now_ms = hw.clock.now_ms();
-        hw.led.set(app.led_on(now_ms));
+        let now = hw.clock.now();
+        hw.led.set(app.led_on(now));
 
         while let Some(block) = hw.audio.next_block() {
-            hw.cpu.measure(|| app.on_audio(now_ms, block.words()));
+            hw.cpu.measure(|| app.on_audio(now, block.words()));
         }
         if let Some(permille) = hw.cpu.take_permille() {
             app.set_cpu_load(permille);
@@ -38,10 +38,16 @@ fn main() -> ! {
             app.on_audio_overrun(lost);
         }
 
-        hw.telem.receive(|bytes| app.on_bytes(now_ms, Port::Telem, bytes));
-        hw.usb.poll(|bytes| app.on_bytes(now_ms, Port::Usb, bytes));
+        hw.telem.receive(|bytes| app.on_bytes(now, Port::Telem, bytes));
+        hw.usb.poll(|bytes| app.on_bytes(now, Port::Usb, bytes));
 
-        app.poll(hw.clock.now_ms());
+        // Only when something is due (host-tested: polling at the timeouts alone sends what
+        // polling all the time does). The loop itself keeps spinning rather than WFI: USB and
+        // the TELEM transmitter are polled from here, not interrupt driven.
+        let now = hw.clock.now();
+        if app.poll_timeout().is_some_and(|t| t <= now) {
+            app.poll(now);
+        }
 
         hw.telem.send(app.tx_queue(Port::Telem));
         hw.usb.send(app.tx_queue(Port::Usb));

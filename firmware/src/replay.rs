@@ -11,10 +11,14 @@ use core::mem::MaybeUninit;
 use crate::app::{App, BoardInfo, FirmwareEstimator, Port, TEENSY_SAMPLE_RATE_HZ};
 use crate::fixture::Fixture;
 use crate::params::{idx, Params};
+use propsonar_time::Instant;
 
 use propsonar_dialect::params as table;
 use propsonar_dialect::propsonar::{MavMessage, PARAM_SET_DATA};
 use propsonar_dialect::{FrameWriter, MAX_FRAME_LEN};
+
+/// Nanoseconds per second (the replay's clock from sample counts).
+const NANOS_PER_S: u64 = 1_000_000_000;
 
 /// The ground station identity the replay's PARAM_SET comes from (QGroundControl's).
 const GCS_SYSID: u8 = 255;
@@ -28,6 +32,8 @@ pub enum ReplayError {
 
 pub struct Replay<'a, 'e> {
     app: &'a mut App<'e>,
+    /// The fixture's rate: exact (the clock), and as the header prints it.
+    fixture_rate_hz: u32,
     sample_rate_hz: f32,
     frame_len: usize,
     tx_bytes: usize,
@@ -101,12 +107,18 @@ impl<'a, 'e> Replay<'a, 'e> {
     pub fn new(app: &'a mut App<'e>, fixture: &Fixture<'_>) -> Result<Self, ReplayError> {
         let sample_rate_hz = fixture.sample_rate_hz as f32;
         let set = rebuild_request(app.params());
-        app.on_bytes(0, Port::Telem, &set.0[..set.1]);
+        app.on_bytes(Instant::ZERO, Port::Telem, &set.0[..set.1]);
         let app_len = app.estimator().config().frame_len;
         if app_len != fixture.frame_len {
             return Err(ReplayError::FrameLen { fixture: fixture.frame_len, app: app_len });
         }
-        Ok(Replay { app, sample_rate_hz, frame_len: fixture.frame_len, tx_bytes: 0 })
+        Ok(Replay {
+            app,
+            fixture_rate_hz: fixture.sample_rate_hz,
+            sample_rate_hz,
+            frame_len: fixture.frame_len,
+            tx_bytes: 0,
+        })
     }
 
     pub fn header(&self) -> Header {
@@ -123,10 +135,13 @@ impl<'a, 'e> Replay<'a, 'e> {
 
     /// Feeds frame `frame` (its slots) and runs the app's periodic work at that frame's time.
     pub fn step(&mut self, frame: usize, wall_m: f32, slots: &[u32]) -> Line {
-        let now_ms = ((frame + 1) * self.frame_len) as f32 * 1000.0 / self.sample_rate_hz;
-        let now_ms = now_ms as u32;
-        self.app.on_audio(now_ms, slots);
-        self.app.poll(now_ms);
+        // The end of the frame: its last sample's time, in whole nanoseconds.
+        let samples = ((frame + 1) * self.frame_len) as u64;
+        let nanos =
+            samples.saturating_mul(NANOS_PER_S).checked_div(u64::from(self.fixture_rate_hz));
+        let now = Instant::from_nanos(nanos.unwrap_or(u64::MAX));
+        self.app.on_audio(now, slots);
+        self.app.poll(now);
         for port in [Port::Telem, Port::Usb] {
             let q = self.app.tx_queue(port);
             self.tx_bytes += q.len();

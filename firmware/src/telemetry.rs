@@ -13,6 +13,7 @@ use propsonar_dialect::propsonar::{
     PROPSONAR_STATUS_DATA,
 };
 use propsonar_dsp::{Estimate, Extraction, Method};
+use propsonar_time::Instant;
 
 use crate::app::FirmwareEstimator;
 use crate::audio::FrameLevels;
@@ -43,10 +44,11 @@ pub fn distance_config(params: &Params) -> DistanceSensorConfig {
     }
 }
 
-pub fn distance_sensor(params: &Params, est: &Estimate, time_boot_ms: u32) -> OutMessage {
+/// DISTANCE_SENSOR for `est`, measured at `now` (`time_boot_ms` wraps as MAVLink's does).
+pub fn distance_sensor(params: &Params, est: &Estimate, now: Instant) -> OutMessage {
     OutMessage::DISTANCE_SENSOR(distance_sensor_from_estimate(
         &distance_config(params),
-        time_boot_ms,
+        now.time_boot_ms(),
         est.distance_m,
         est.quality,
         est.variance_m2,
@@ -109,7 +111,7 @@ pub fn command_ack(
 /// Everything PROPSONAR_STATUS reports.
 #[derive(Debug)]
 pub struct StatusInputs<'a> {
-    pub now_ms: u32,
+    pub now: Instant,
     pub sample_rate_hz: f32,
     pub estimate_rate_hz: f32,
     pub estimator: &'a FirmwareEstimator,
@@ -134,7 +136,7 @@ pub fn status(s: &StatusInputs<'_>) -> OutMessage {
     flags.set(PropsonarStatusFlags::PROPSONAR_STATUS_FLAGS_CLIPPING, s.clipped);
     let psr = s.estimator.last_peak_to_sidelobe();
     OutMessage::PROPSONAR_STATUS(PROPSONAR_STATUS_DATA {
-        uptime_ms: s.now_ms,
+        uptime_ms: s.now.time_boot_ms(),
         sample_rate_hz: libm::roundf(s.sample_rate_hz) as u32,
         estimate_rate_hz: s.estimate_rate_hz,
         delay_s: last.delay_s,
@@ -165,7 +167,7 @@ pub fn delay_series<'a>(
     estimator: &'a FirmwareEstimator,
     sample_rate_hz: f32,
     sequence: u16,
-    time_boot_ms: u32,
+    now: Instant,
 ) -> DelaySeriesSlices<'a> {
     let series = estimator.delay_series();
     let g = estimator.geometry();
@@ -179,7 +181,7 @@ pub fn delay_series<'a>(
         layout,
         series,
         sequence,
-        time_boot_ms,
+        now.time_boot_ms(),
         libm::roundf(sample_rate_hz) as u32,
     )
 }

@@ -13,6 +13,7 @@ use teensy4_bsp as bsp;
 
 use bsp::board;
 use propsonar_firmware::{App, Port};
+use propsonar_time::Duration;
 use usb_device::bus::UsbBusAllocator;
 
 pub use audio::Audio;
@@ -33,7 +34,7 @@ fn panic(_: &core::panic::PanicInfo) -> ! {
 }
 
 /// Time allowed to flush the output queues before a reboot.
-const DRAIN_BEFORE_REBOOT_MS: u32 = 50;
+const DRAIN_BEFORE_REBOOT: Duration = Duration::from_millis(50);
 
 pub struct Led(board::Led);
 
@@ -90,8 +91,8 @@ impl Board {
 
     /// Keeps sending for a moment (e.g. the COMMAND_ACK before a reboot).
     pub fn drain_outputs(&mut self, app: &mut App) {
-        let until = self.clock.now_ms() + DRAIN_BEFORE_REBOOT_MS;
-        while self.clock.now_ms() < until {
+        let until = self.clock.now() + DRAIN_BEFORE_REBOOT;
+        while self.clock.now() < until {
             self.usb.poll(|_| {});
             self.telem.send(app.tx_queue(Port::Telem));
             self.usb.send(app.tx_queue(Port::Usb));

@@ -3,6 +3,7 @@
 use propsonar_dialect::propsonar::{MavState, PropsonarStatusFlags};
 use propsonar_firmware::led::LedState;
 use propsonar_firmware::Port;
+use propsonar_time::Instant;
 
 use crate::only;
 use crate::support::{Bench, Scene};
@@ -10,7 +11,7 @@ use crate::support::{Bench, Scene};
 #[test]
 fn booting_then_running_then_no_audio_when_the_mics_go_quiet() {
     let mut b = Bench::new();
-    assert_eq!(b.app.led_state(0), LedState::Booting);
+    assert_eq!(b.app.led_state(Instant::ZERO), LedState::Booting);
     b.play(&mut Scene::render(1.0, Some(1.0), 0.02, 21));
     assert_eq!(b.app.led_state(b.now()), LedState::Running);
     // Zeros (a disconnected data line) and then no blocks at all.

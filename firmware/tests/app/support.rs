@@ -7,6 +7,7 @@ use propsonar_dialect::propsonar::MavMessage;
 use propsonar_dialect::{Decoder, FrameWriter, MavHeader, MAX_FRAME_LEN};
 use propsonar_dsp::Geometry;
 use propsonar_firmware::{App, BoardInfo, Port, TEENSY_SAMPLE_RATE_HZ};
+use propsonar_time::{Duration, Instant};
 
 pub const FS: f32 = TEENSY_SAMPLE_RATE_HZ;
 /// Stereo frames per DMA half buffer on the board (src/board/audio.rs).
@@ -154,10 +155,19 @@ fn add_delayed(out: &mut [f64], src: &[f64], margin: usize, delay: f64, amp: f64
     }
 }
 
+/// How often [`Bench::idle`] polls.
+const IDLE_POLL_PERIOD: Duration = Duration::from_millis(10);
+
+/// The time one DMA block of audio takes (BLOCK_FRAMES at FS).
+pub fn block_duration() -> Duration {
+    propsonar_time::duration_from_secs_f64(BLOCK_FRAMES as f64 / f64::from(FS))
+}
+
 /// The app on a virtual clock with a ground station attached to a port.
 pub struct Bench {
     pub app: Box<App<'static>>,
-    pub now_ms: f64,
+    /// The virtual clock (boot at zero, unless a test starts it after a long uptime).
+    pub now: Instant,
     gcs: FrameWriter,
     out: [Vec<u8>; 2],
     decoders: [Decoder; 2],
@@ -169,6 +179,11 @@ impl Bench {
     }
 
     pub fn with_stored(stored: &[u8]) -> Bench {
+        Bench::starting_at(Instant::ZERO, stored)
+    }
+
+    /// A bench whose clock starts at `start` (e.g. 50 days after boot, past 2^32 ms).
+    pub fn starting_at(start: Instant, stored: &[u8]) -> Bench {
         Bench {
             // Leaked: a test's estimator lives as long as the test process (~115 KiB each).
             app: Box::new(App::new(
@@ -176,21 +191,21 @@ impl Bench {
                 stored,
                 Box::leak(Box::new(MaybeUninit::uninit())),
             )),
-            now_ms: 0.0,
+            now: start,
             gcs: FrameWriter::new(GCS.0, GCS.1),
             out: [Vec::new(), Vec::new()],
             decoders: [Decoder::default(), Decoder::default()],
         }
     }
 
-    pub fn now(&self) -> u32 {
-        self.now_ms as u32
+    pub fn now(&self) -> Instant {
+        self.now
     }
 
     /// Feeds the whole scene block by block (with a poll after each, as the main loop does).
     pub fn play(&mut self, scene: &mut Scene) {
         while let Some(block) = scene.next_block() {
-            self.now_ms += BLOCK_FRAMES as f64 * 1000.0 / f64::from(FS);
+            self.now += block_duration();
             let now = self.now();
             self.app.on_audio(now, &block);
             self.tick();
@@ -199,14 +214,15 @@ impl Bench {
 
     /// Lets time pass without audio (polling every 10 ms).
     pub fn idle(&mut self, ms: f64) {
-        let end = self.now_ms + ms;
-        while self.now_ms < end {
-            self.now_ms += 10.0;
+        let end = self.now + propsonar_time::duration_from_secs_f64(ms / 1e3);
+        while self.now < end {
+            self.now += IDLE_POLL_PERIOD;
             self.tick();
         }
     }
 
-    fn tick(&mut self) {
+    /// A poll at the current time, with what it sent collected.
+    pub fn tick(&mut self) {
         let now = self.now();
         self.app.poll(now);
         for (i, port) in [Port::Telem, Port::Usb].into_iter().enumerate() {
