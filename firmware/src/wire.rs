@@ -97,17 +97,26 @@ mod tests {
     use super::*;
     use propsonar_dialect::{Decoder, FrameWriter, MavMessage, MAX_FRAME_LEN};
 
+    /// `messages` as consecutive frames from `sender` (system id, component id).
+    fn frames<M: Message>(sender: (u8, u8), messages: &[M]) -> Vec<u8> {
+        let mut w = FrameWriter::new(sender.0, sender.1);
+        let mut buf = [0u8; MAX_FRAME_LEN];
+        let mut bytes = Vec::new();
+        for m in messages {
+            bytes.extend_from_slice(w.write(m, &mut buf).expect("encodes"));
+        }
+        bytes
+    }
+
     #[test]
     fn out_messages_decode_with_the_full_dialect() {
-        let mut w = FrameWriter::new(1, 158);
-        let mut buf = [0u8; MAX_FRAME_LEN];
         let msg = OutMessage::PARAM_VALUE(PARAM_VALUE_DATA {
             param_value: 1.5,
             param_count: 3,
             param_index: 2,
             ..Default::default()
         });
-        let frame = w.write(&msg, &mut buf).expect("encodes").to_vec();
+        let frame = frames((1, 158), &[msg]);
         let mut d = Decoder::new();
         let got: Vec<_> = d.feed(&frame).collect();
         assert_eq!(got.len(), 1);
@@ -121,15 +130,12 @@ mod tests {
 
     #[test]
     fn in_set_drops_what_it_does_not_know() {
-        let mut w = FrameWriter::new(255, 190);
-        let mut buf = [0u8; MAX_FRAME_LEN];
         let full = MavMessage::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA {
             target_system: 1,
             target_component: 158,
         });
-        let mut bytes = w.write(&full, &mut buf).expect("encodes").to_vec();
         let other = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
-        bytes.extend_from_slice(w.write(&other, &mut buf).expect("encodes"));
+        let bytes = frames((255, 190), &[full, other]);
         let mut d = Decoder::<InMessage>::default();
         let got: Vec<_> = d.feed(&bytes).collect();
         assert_eq!(got.len(), 2);

@@ -39,6 +39,15 @@ fn acks(b: &mut Bench) -> Vec<(MavCmd, MavResult, u8)> {
 
 const CAL: [f32; 7] = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0];
 
+/// A bench calibrated in the free field (3.6 s of audio without a wall, noise seed `seed`).
+fn calibrated(seed: u64) -> Bench {
+    let mut b = Bench::new();
+    b.send(Port::Telem, &command(MavCmd::MAV_CMD_PREFLIGHT_CALIBRATION, CAL, SENSOR.1));
+    b.play(&mut Scene::render(3.6, None, 0.02, seed));
+    assert!(b.app.has_calibration());
+    b
+}
+
 #[test]
 fn reboot_is_acked_and_waits_for_pending_parameters() {
     let mut b = Bench::new();
@@ -127,10 +136,7 @@ fn free_field_calibration_reports_progress_is_used_and_persisted() {
 #[test]
 fn calibration_removes_the_airframe_response_and_still_finds_the_wall() {
     // The free-field series of the airframe is subtracted: with a wall, the estimate still locks.
-    let mut b = Bench::new();
-    b.send(Port::Telem, &command(MavCmd::MAV_CMD_PREFLIGHT_CALIBRATION, CAL, SENSOR.1));
-    b.play(&mut Scene::render(3.6, None, 0.02, 43));
-    assert!(b.app.has_calibration());
+    let mut b = calibrated(43);
     b.take(Port::Telem);
     b.play(&mut Scene::render(2.0, Some(0.9), 0.02, 44));
     let ds = only!(b.take(Port::Telem), DISTANCE_SENSOR);
@@ -152,10 +158,7 @@ fn calibration_in_silence_fails() {
 
 #[test]
 fn a_failed_recalibration_drops_the_old_one_for_good() {
-    let mut b = Bench::new();
-    b.send(Port::Telem, &command(MavCmd::MAV_CMD_PREFLIGHT_CALIBRATION, CAL, SENSOR.1));
-    b.play(&mut Scene::render(3.6, None, 0.02, 46));
-    assert!(b.app.has_calibration());
+    let mut b = calibrated(46);
     b.send(Port::Telem, &command(MavCmd::MAV_CMD_PREFLIGHT_CALIBRATION, CAL, SENSOR.1));
     b.play(&mut Scene::silence(0.5));
     assert!(!b.app.has_calibration());

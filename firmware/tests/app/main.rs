@@ -10,3 +10,4 @@ mod params;
 mod robustness;
 mod senders;
 mod streams;
+mod timing;

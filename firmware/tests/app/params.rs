@@ -3,21 +3,15 @@
 
 use propsonar_dialect::params::{self as table, ALL};
 use propsonar_dialect::propsonar::{
-    MavMessage, MavParamType, PARAM_REQUEST_LIST_DATA, PARAM_REQUEST_READ_DATA, PARAM_SET_DATA,
+    MavMessage, MavParamType, PARAM_REQUEST_LIST_DATA, PARAM_REQUEST_READ_DATA,
 };
 use propsonar_firmware::Port;
 
 use crate::only;
-use crate::support::{Bench, Scene, SENSOR};
+use crate::support::{param_set, Bench, Scene, SENSOR};
 
 fn set(name: &str, value: f32) -> MavMessage {
-    MavMessage::PARAM_SET(PARAM_SET_DATA {
-        target_system: SENSOR.0,
-        target_component: SENSOR.1,
-        param_id: table::param_id_bytes(name).into(),
-        param_value: value,
-        param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
-    })
+    param_set(name, value, MavParamType::MAV_PARAM_TYPE_REAL32)
 }
 
 fn read_by_name(name: &str) -> MavMessage {

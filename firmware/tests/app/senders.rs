@@ -2,14 +2,11 @@
 //! (PSN_SYSID: autopilot, companion) and PSN_CMD_SYSID (default 255, the ground station); anyone
 //! else is ignored (PARAM_SET) or DENIED (commands) and counted.
 
-use propsonar_dialect::params::{self as table};
-use propsonar_dialect::propsonar::{
-    MavCmd, MavMessage, MavParamType, MavResult, COMMAND_LONG_DATA, PARAM_SET_DATA,
-};
+use propsonar_dialect::propsonar::{MavCmd, MavMessage, MavParamType, MavResult};
 use propsonar_firmware::Port;
 
 use crate::only;
-use crate::support::{Bench, SENSOR};
+use crate::support::{param_set, sensor_command, Bench};
 
 /// Another vehicle's companion, or anyone on a shared radio.
 const STRANGER: (u8, u8) = (42, 191);
@@ -17,24 +14,11 @@ const STRANGER: (u8, u8) = (42, 191);
 const AUTOPILOT: (u8, u8) = (1, 1);
 
 fn set(name: &str, value: f32) -> MavMessage {
-    MavMessage::PARAM_SET(PARAM_SET_DATA {
-        target_system: SENSOR.0,
-        target_component: SENSOR.1,
-        param_id: table::param_id_bytes(name).into(),
-        param_value: value,
-        param_type: MavParamType::MAV_PARAM_TYPE_INT32,
-    })
+    param_set(name, value, MavParamType::MAV_PARAM_TYPE_INT32)
 }
 
 fn command(cmd: MavCmd, param3: f32) -> MavMessage {
-    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        target_system: SENSOR.0,
-        target_component: SENSOR.1,
-        command: cmd,
-        param1: if cmd == MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN { 1.0 } else { 0.0 },
-        param3,
-        ..Default::default()
-    })
+    sensor_command(cmd, param3)
 }
 
 fn param_values(b: &mut Bench) -> Vec<(String, f32)> {

@@ -11,9 +11,7 @@ use crate::support::{Bench, Scene, FS, SENSOR};
 
 #[test]
 fn distance_sensor_at_the_estimate_rate_with_the_wall_distance() {
-    let mut b = Bench::new();
-    let mut scene = Scene::render(3.0, Some(0.8), 0.02, 11);
-    b.play(&mut scene);
+    let mut b = Bench::after_playing(Scene::render(3.0, Some(0.8), 0.02, 11));
     let msgs = b.take(Port::Telem);
     let ds = only!(msgs, DISTANCE_SENSOR);
     // One per 2048-sample frame: 3 s x 44116.875 / 2048 = 64.6 -> 64 frames.
@@ -48,15 +46,12 @@ fn distance_sensor_at_the_estimate_rate_with_the_wall_distance() {
 
 #[test]
 fn heartbeat_and_status_once_per_second_and_both_ports_identical() {
-    let mut b = Bench::new();
-    let mut scene = Scene::render(3.2, Some(1.0), 0.02, 12);
-    b.play(&mut scene);
+    let mut b = Bench::after_playing(Scene::render(3.2, Some(1.0), 0.02, 12));
     let telem = b.take_bytes(Port::Telem);
     let usb = b.take_bytes(Port::Usb);
     assert!(!telem.is_empty());
     assert_eq!(telem, usb, "both ports carry the same stream");
-    let mut b2 = Bench::new();
-    b2.play(&mut Scene::render(3.2, Some(1.0), 0.02, 12));
+    let mut b2 = Bench::after_playing(Scene::render(3.2, Some(1.0), 0.02, 12));
     let msgs = b2.take(Port::Usb);
     let hb = only!(msgs, HEARTBEAT);
     // At t = 0 (first poll), 1, 2, 3 s.
@@ -86,8 +81,7 @@ fn heartbeat_and_status_once_per_second_and_both_ports_identical() {
         last.mic_level_dbfs
     );
     // MAVLink 2 sequence numbers count every frame of the component.
-    let mut b3 = Bench::new();
-    b3.play(&mut Scene::render(1.0, None, 0.02, 13));
+    let mut b3 = Bench::after_playing(Scene::render(1.0, None, 0.02, 13));
     let seqs: Vec<u8> = b3.take(Port::Telem).iter().map(|(h, _)| h.sequence).collect();
     for w in seqs.windows(2) {
         assert_eq!(w[1], w[0].wrapping_add(1));
@@ -96,8 +90,7 @@ fn heartbeat_and_status_once_per_second_and_both_ports_identical() {
 
 #[test]
 fn delay_series_streams_at_its_rate_and_covers_the_distance_range() {
-    let mut b = Bench::new();
-    b.play(&mut Scene::render(2.0, Some(0.5), 0.02, 14));
+    let mut b = Bench::after_playing(Scene::render(2.0, Some(0.5), 0.02, 14));
     let series = only!(b.take(Port::Telem), PROPSONAR_DELAY_SERIES);
     // PSN_DS_RATE default 5 Hz, PSN_DS_LEN 128 elements at most = one message per series.
     assert!((9..=11).contains(&series.len()), "{} series messages in 2 s", series.len());

@@ -3,7 +3,10 @@
 
 use std::mem::MaybeUninit;
 
-use propsonar_dialect::propsonar::MavMessage;
+use propsonar_dialect::params as table;
+use propsonar_dialect::propsonar::{
+    MavCmd, MavMessage, MavParamType, COMMAND_LONG_DATA, PARAM_SET_DATA,
+};
 use propsonar_dialect::{Decoder, FrameWriter, MavHeader, MAX_FRAME_LEN};
 use propsonar_dsp::Geometry;
 use propsonar_firmware::{App, BoardInfo, Port, TEENSY_SAMPLE_RATE_HZ};
@@ -178,6 +181,13 @@ impl Bench {
         Bench::with_stored(&[])
     }
 
+    /// A fresh bench that has played all of `scene`.
+    pub fn after_playing(mut scene: Scene) -> Bench {
+        let mut b = Bench::new();
+        b.play(&mut scene);
+        b
+    }
+
     pub fn with_stored(stored: &[u8]) -> Bench {
         Bench::starting_at(Instant::ZERO, stored)
     }
@@ -223,8 +233,16 @@ impl Bench {
 
     /// A poll at the current time, with what it sent collected.
     pub fn tick(&mut self) {
+        self.step(false);
+    }
+
+    /// What the board's main loop does at the current time: a poll (if `only_when_due`, only
+    /// once [`App::poll_timeout`] has come), then the queues drained into what was sent.
+    pub fn step(&mut self, only_when_due: bool) {
         let now = self.now();
-        self.app.poll(now);
+        if !only_when_due || self.app.poll_timeout().is_some_and(|t| t <= now) {
+            self.app.poll(now);
+        }
         for (i, port) in [Port::Telem, Port::Usb].into_iter().enumerate() {
             self.app.tx_queue(port).drain_to(&mut self.out[i]);
         }
@@ -277,6 +295,30 @@ impl Bench {
         assert_eq!(self.decoders[port as usize].stats().skipped_bytes, 0, "bytes outside frames");
         msgs
     }
+}
+
+/// PARAM_SET of `name` to `value` for the sensor, declared as `param_type`.
+pub fn param_set(name: &str, value: f32, param_type: MavParamType) -> MavMessage {
+    MavMessage::PARAM_SET(PARAM_SET_DATA {
+        target_system: SENSOR.0,
+        target_component: SENSOR.1,
+        param_id: table::param_id_bytes(name).into(),
+        param_value: value,
+        param_type,
+    })
+}
+
+/// COMMAND_LONG `cmd` for the sensor with `param3` (calibration: 1 = free field); a reboot
+/// carries param1 = 1 ("reboot").
+pub fn sensor_command(cmd: MavCmd, param3: f32) -> MavMessage {
+    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        target_system: SENSOR.0,
+        target_component: SENSOR.1,
+        command: cmd,
+        param1: if cmd == MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN { 1.0 } else { 0.0 },
+        param3,
+        ..Default::default()
+    })
 }
 
 /// Messages of one kind, with their sender.
