@@ -3,7 +3,8 @@
 # with its SHA-256 in firmware/firmware.hex.sha256, checkable by `sha256sum -c` in firmware/) and the QEMU mps2-an500 harness ELF, then prints flash/RAM use and fails if the Teensy image does
 # not fit a Teensy 4.0 (1984 KiB flash; 512 KiB ITCM+DTCM; 512 KiB OCRAM).
 # Usage: scripts/build-firmware.sh [teensy|qemu|all|nostd]   (default: all; nostd builds only
-# propsonar-dsp and propsonar-dialect as the firmware uses them, for scripts/checks/30-nostd.sh:
+# propsonar-dsp, propsonar-dialect and propsonar-time as the firmware uses them, for
+# scripts/checks/30-nostd.sh:
 # same target dir, profile and flags, so the firmware build after it reuses them and `core`)
 # Toolchain: rustup with the target installed, else Debian's rustc-web + rust-web-src with
 # -Zbuild-std=core (rustup cannot add the target on machines without its download server).
@@ -39,8 +40,8 @@ done
 build() { "${CARGO[@]}" build --quiet --release "${BUILD_STD[@]}" --target "$TARGET" "$@"; }
 
 if [ "$what" = nostd ]; then
-    build -p propsonar-dsp -p propsonar-dialect
-    echo "build-firmware: propsonar-dsp and propsonar-dialect built for $TARGET (no_std, the firmware's features)"
+    build -p propsonar-dsp -p propsonar-dialect -p propsonar-time
+    echo "build-firmware: propsonar-dsp, propsonar-dialect and propsonar-time built for $TARGET (no_std, the firmware's features)"
     exit 0
 fi
 

@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# no_std proof for propsonar-dsp and propsonar-dialect: builds both for thumbv7em-none-eabihf
-# (Teensy 4.0's Cortex-M7) with the features the firmware uses (none: no `std`, no alloc), in the
-# firmware's cross target dir with its release profile, so 50-firmware.sh reuses these builds and
-# `core` (one build per profile and target). Then checks that neither has a feature on and that
-# their normal dependency tree holds no std-only crate.
+# no_std proof for propsonar-dsp, propsonar-dialect and propsonar-time: builds them for
+# thumbv7em-none-eabihf (Teensy 4.0's Cortex-M7) with the features the firmware uses (none: no
+# `std`, no alloc), in the firmware's cross target dir with its release profile, so 50-firmware.sh reuses these builds and
+# `core` (one build per profile and target). Then checks that none has a feature on and that
+# their normal dependency trees hold no std-only crate.
 # Toolchain: scripts/build-firmware.sh picks rustup's target if installed, else Debian's rustc-web
 # + rust-web-src building `core` from source (DESIGN.md, "Building the firmware on these machines").
 set -euo pipefail
@@ -15,7 +15,7 @@ bash scripts/build-firmware.sh nostd
 # Crates that need std (or an allocator) and must never reach the no_std build.
 STD_ONLY='^(rustfft|realfft|std|alloc|transpose|primal-check|strength_reduce|num-integer|thiserror|serde_json|toml|rand|getrandom|proptest|criterion|tokio|mavlink)$'
 cd firmware
-for crate in propsonar-dsp propsonar-dialect; do
+for crate in propsonar-dsp propsonar-dialect propsonar-time; do
     features=$(cargo tree -p "$crate" -e normal --target "$TARGET" --prefix none --depth 0 \
         --format '{f}')
     if [ -n "$features" ]; then
