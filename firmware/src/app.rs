@@ -28,8 +28,8 @@ pub type FirmwareEstimator = Estimator<MicroFft, MAX_FRAME>;
 /// The Teensy's audio clock: teensy4-bsp's PLL4 setting (24 MHz x (28 + 2348/10000) / 4 / 15 =
 /// 11 293 920 Hz MCLK) over 256 (MCLK = 256 fs).
 pub const TEENSY_SAMPLE_RATE_HZ: f32 = 44_116.875;
-/// HEARTBEAT period (MAVLink: every component, 1 Hz).
-pub const HEARTBEAT_PERIOD: Duration = Duration::from_secs(1);
+/// HEARTBEAT rate (MAVLink: every component, 1 Hz).
+pub const HEARTBEAT_RATE_HZ: f32 = 1.0;
 /// Quiet time after the last PARAM_SET before the parameters are written to flash (one write
 /// for a burst of sets, as QGC sends them).
 pub const PERSIST_DEBOUNCE: Duration = Duration::from_millis(500);
@@ -71,26 +71,24 @@ struct Every {
 }
 
 impl Every {
-    /// The period of `rate_hz`, or `None` (never due) for a rate of zero or below.
-    fn period(rate_hz: f32) -> Option<Duration> {
-        // `as` saturates: a vanishing rate gives the longest period, never a panic.
-        (rate_hz > 0.0).then(|| Duration::from_nanos((1e9 / f64::from(rate_hz)) as u64))
-    }
-
-    fn due(&mut self, now: Instant, period: Option<Duration>) -> bool {
-        let Some(period) = period else { return false };
-        if now < self.next {
+    /// Whether the message is due at `now` at `rate_hz` (never at a rate of zero or below);
+    /// if so, the next one is scheduled.
+    fn due(&mut self, now: Instant, rate_hz: f32) -> bool {
+        if rate_hz.is_nan() || rate_hz <= 0.0 || now < self.next {
             return false;
         }
+        // Whole microseconds, as MAVLink's message intervals: f32 and u32 arithmetic, which the
+        // Cortex-M7 does in hardware. `as` saturates: a vanishing rate gives the longest period.
+        let period = Duration::from_micros(u64::from((1e6 / rate_hz) as u32));
         // Keep the phase unless we fell behind by more than a period.
         let next = self.next + period;
         self.next = if now >= next { now + period } else { next };
         true
     }
 
-    /// When [`Every::due`] will next say yes (`None`: never, at this period).
-    fn timeout(&self, period: Option<Duration>) -> Option<Instant> {
-        period.map(|_| self.next)
+    /// When [`Every::due`] will next say yes at `rate_hz` (`None`: never).
+    fn timeout(&self, rate_hz: f32) -> Option<Instant> {
+        (rate_hz > 0.0).then_some(self.next)
     }
 }
 
@@ -351,17 +349,19 @@ impl<'e> App<'e> {
     }
 
     /// Periodic work: heartbeat, status, delay series, parameter streaming, persistence.
-    /// Nothing is due before [`App::poll_timeout`].
+    /// Nothing is due before [`App::poll_timeout`]. Not inlined: the board calls it once per
+    /// pass, and keeping it out of callers keeps their (the estimator's) code as it is.
+    #[inline(never)]
     pub fn poll(&mut self, now: Instant) {
         self.now = now;
-        if self.heartbeat.due(now, Some(HEARTBEAT_PERIOD)) {
+        if self.heartbeat.due(now, HEARTBEAT_RATE_HZ) {
             let hb = telemetry::heartbeat(self.mav_state());
             self.send(&hb);
         }
-        if self.status.due(now, self.status_period()) {
+        if self.status.due(now, self.params.status_rate_hz()) {
             self.send_status(now);
         }
-        if self.series.due(now, self.series_period()) {
+        if self.series.due(now, self.series_rate_hz()) {
             self.send_delay_series(now);
         }
         if let Some(next) = self.param_stream {
@@ -383,9 +383,9 @@ impl<'e> App<'e> {
     pub fn poll_timeout(&self) -> Option<Instant> {
         let streaming = self.param_stream.map(|_| self.now);
         [
-            self.heartbeat.timeout(Some(HEARTBEAT_PERIOD)),
-            self.status.timeout(self.status_period()),
-            self.series.timeout(self.series_period()),
+            self.heartbeat.timeout(HEARTBEAT_RATE_HZ),
+            self.status.timeout(self.params.status_rate_hz()),
+            self.series.timeout(self.series_rate_hz()),
             streaming,
             self.persist_timeout(),
         ]
@@ -394,13 +394,13 @@ impl<'e> App<'e> {
         .min()
     }
 
-    fn status_period(&self) -> Option<Duration> {
-        Every::period(self.params.status_rate_hz())
-    }
-
     /// The delay series streams once there is an estimate to take it from.
-    fn series_period(&self) -> Option<Duration> {
-        self.last.and(Every::period(self.params.series_rate_hz()))
+    fn series_rate_hz(&self) -> f32 {
+        if self.last.is_some() {
+            self.params.series_rate_hz()
+        } else {
+            0.0
+        }
     }
 
     /// When the parameters are to be written: a debounce period after the last change, or at

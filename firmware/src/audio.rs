@@ -62,7 +62,23 @@ impl FrameAssembler {
         slots: &[u32],
         mut on_frame: impl FnMut(&[f32], &[f32], FrameLevels),
     ) {
-        for pair in slots.chunks_exact(2) {
+        let mut rest = slots;
+        while rest.len() >= 2 {
+            let (used, levels) = self.push_until_frame(rest);
+            rest = rest.get(used..).unwrap_or_default();
+            if let Some(levels) = levels {
+                let [front, rear] = self.framer.frame();
+                on_frame(front, rear, levels);
+            }
+        }
+    }
+
+    /// The per-sample loop: pushes slot pairs until a frame completes or the slots run out;
+    /// returns the slots used and the completed frame's levels. Not inlined, so that the
+    /// frame's consumer (the estimator) does not share its registers.
+    #[inline(never)]
+    fn push_until_frame(&mut self, slots: &[u32]) -> (usize, Option<FrameLevels>) {
+        for (i, pair) in slots.chunks_exact(2).enumerate() {
             let (f, r) = (slot_to_sample(pair[0]), slot_to_sample(pair[1]));
             let pushed = self.framer.push_sample([f, r]);
             if pushed == Pushed::Skipped {
@@ -76,9 +92,10 @@ impl FrameAssembler {
                     rms_dbfs: [rms_dbfs(front), rms_dbfs(rear)],
                     clipped: core::mem::take(&mut self.clipped),
                 };
-                on_frame(front, rear, levels);
+                return (2 * (i + 1), Some(levels));
             }
         }
+        (slots.len(), None)
     }
 }
 

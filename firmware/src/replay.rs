@@ -32,8 +32,8 @@ pub enum ReplayError {
 
 pub struct Replay<'a, 'e> {
     app: &'a mut App<'e>,
-    /// The fixture's rate: exact (the clock), and as the header prints it.
-    fixture_rate_hz: u32,
+    /// One fixture frame's duration in whole nanoseconds (the replay's clock).
+    frame_nanos: u64,
     sample_rate_hz: f32,
     frame_len: usize,
     tx_bytes: usize,
@@ -114,7 +114,9 @@ impl<'a, 'e> Replay<'a, 'e> {
         }
         Ok(Replay {
             app,
-            fixture_rate_hz: fixture.sample_rate_hz,
+            frame_nanos: (fixture.frame_len as u64 * NANOS_PER_S)
+                .checked_div(u64::from(fixture.sample_rate_hz))
+                .unwrap_or(u64::MAX),
             sample_rate_hz,
             frame_len: fixture.frame_len,
             tx_bytes: 0,
@@ -135,11 +137,8 @@ impl<'a, 'e> Replay<'a, 'e> {
 
     /// Feeds frame `frame` (its slots) and runs the app's periodic work at that frame's time.
     pub fn step(&mut self, frame: usize, wall_m: f32, slots: &[u32]) -> Line {
-        // The end of the frame: its last sample's time, in whole nanoseconds.
-        let samples = ((frame + 1) * self.frame_len) as u64;
-        let nanos =
-            samples.saturating_mul(NANOS_PER_S).checked_div(u64::from(self.fixture_rate_hz));
-        let now = Instant::from_nanos(nanos.unwrap_or(u64::MAX));
+        // The end of the frame.
+        let now = Instant::from_nanos(self.frame_nanos.saturating_mul(frame as u64 + 1));
         self.app.on_audio(now, slots);
         self.app.poll(now);
         for port in [Port::Telem, Port::Usb] {
