@@ -3,10 +3,14 @@
 
 use std::mem::MaybeUninit;
 
-use propsonar_dialect::propsonar::MavMessage;
+use propsonar_dialect::params as table;
+use propsonar_dialect::propsonar::{
+    MavCmd, MavMessage, MavParamType, COMMAND_LONG_DATA, PARAM_SET_DATA,
+};
 use propsonar_dialect::{Decoder, FrameWriter, MavHeader, MAX_FRAME_LEN};
 use propsonar_dsp::Geometry;
 use propsonar_firmware::{App, BoardInfo, Port, TEENSY_SAMPLE_RATE_HZ};
+use propsonar_time::{Duration, Instant};
 
 pub const FS: f32 = TEENSY_SAMPLE_RATE_HZ;
 /// Stereo frames per DMA half buffer on the board (src/board/audio.rs).
@@ -154,10 +158,19 @@ fn add_delayed(out: &mut [f64], src: &[f64], margin: usize, delay: f64, amp: f64
     }
 }
 
+/// How often [`Bench::idle`] polls.
+const IDLE_POLL_PERIOD: Duration = Duration::from_millis(10);
+
+/// The time one DMA block of audio takes (BLOCK_FRAMES at FS).
+pub fn block_duration() -> Duration {
+    propsonar_time::duration_from_secs_f64(BLOCK_FRAMES as f64 / f64::from(FS))
+}
+
 /// The app on a virtual clock with a ground station attached to a port.
 pub struct Bench {
     pub app: Box<App<'static>>,
-    pub now_ms: f64,
+    /// The virtual clock (boot at zero, unless a test starts it after a long uptime).
+    pub now: Instant,
     gcs: FrameWriter,
     out: [Vec<u8>; 2],
     decoders: [Decoder; 2],
@@ -168,7 +181,19 @@ impl Bench {
         Bench::with_stored(&[])
     }
 
+    /// A fresh bench that has played all of `scene`.
+    pub fn after_playing(mut scene: Scene) -> Bench {
+        let mut b = Bench::new();
+        b.play(&mut scene);
+        b
+    }
+
     pub fn with_stored(stored: &[u8]) -> Bench {
+        Bench::starting_at(Instant::ZERO, stored)
+    }
+
+    /// A bench whose clock starts at `start` (e.g. 50 days after boot, past 2^32 ms).
+    pub fn starting_at(start: Instant, stored: &[u8]) -> Bench {
         Bench {
             // Leaked: a test's estimator lives as long as the test process (~115 KiB each).
             app: Box::new(App::new(
@@ -176,21 +201,21 @@ impl Bench {
                 stored,
                 Box::leak(Box::new(MaybeUninit::uninit())),
             )),
-            now_ms: 0.0,
+            now: start,
             gcs: FrameWriter::new(GCS.0, GCS.1),
             out: [Vec::new(), Vec::new()],
             decoders: [Decoder::default(), Decoder::default()],
         }
     }
 
-    pub fn now(&self) -> u32 {
-        self.now_ms as u32
+    pub fn now(&self) -> Instant {
+        self.now
     }
 
     /// Feeds the whole scene block by block (with a poll after each, as the main loop does).
     pub fn play(&mut self, scene: &mut Scene) {
         while let Some(block) = scene.next_block() {
-            self.now_ms += BLOCK_FRAMES as f64 * 1000.0 / f64::from(FS);
+            self.now += block_duration();
             let now = self.now();
             self.app.on_audio(now, &block);
             self.tick();
@@ -199,16 +224,25 @@ impl Bench {
 
     /// Lets time pass without audio (polling every 10 ms).
     pub fn idle(&mut self, ms: f64) {
-        let end = self.now_ms + ms;
-        while self.now_ms < end {
-            self.now_ms += 10.0;
+        let end = self.now + propsonar_time::duration_from_secs_f64(ms / 1e3);
+        while self.now < end {
+            self.now += IDLE_POLL_PERIOD;
             self.tick();
         }
     }
 
-    fn tick(&mut self) {
+    /// A poll at the current time, with what it sent collected.
+    pub fn tick(&mut self) {
+        self.step(false);
+    }
+
+    /// What the board's main loop does at the current time: a poll (if `only_when_due`, only
+    /// once [`App::poll_timeout`] has come), then the queues drained into what was sent.
+    pub fn step(&mut self, only_when_due: bool) {
         let now = self.now();
-        self.app.poll(now);
+        if !only_when_due || self.app.poll_timeout().is_some_and(|t| t <= now) {
+            self.app.poll(now);
+        }
         for (i, port) in [Port::Telem, Port::Usb].into_iter().enumerate() {
             self.app.tx_queue(port).drain_to(&mut self.out[i]);
         }
@@ -261,6 +295,30 @@ impl Bench {
         assert_eq!(self.decoders[port as usize].stats().skipped_bytes, 0, "bytes outside frames");
         msgs
     }
+}
+
+/// PARAM_SET of `name` to `value` for the sensor, declared as `param_type`.
+pub fn param_set(name: &str, value: f32, param_type: MavParamType) -> MavMessage {
+    MavMessage::PARAM_SET(PARAM_SET_DATA {
+        target_system: SENSOR.0,
+        target_component: SENSOR.1,
+        param_id: table::param_id_bytes(name).into(),
+        param_value: value,
+        param_type,
+    })
+}
+
+/// COMMAND_LONG `cmd` for the sensor with `param3` (calibration: 1 = free field); a reboot
+/// carries param1 = 1 ("reboot").
+pub fn sensor_command(cmd: MavCmd, param3: f32) -> MavMessage {
+    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        target_system: SENSOR.0,
+        target_component: SENSOR.1,
+        command: cmd,
+        param1: if cmd == MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN { 1.0 } else { 0.0 },
+        param3,
+        ..Default::default()
+    })
 }
 
 /// Messages of one kind, with their sender.
