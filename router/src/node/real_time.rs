@@ -7,7 +7,8 @@ use propsonar_dialect::propsonar::MavMessage;
 use propsonar_dialect::{Decoder, MAX_FRAME_LEN};
 use tokio::time::Instant as TokioInstant;
 
-use super::{is_due, DriveEnd, Instant, Node, Wire};
+use super::{is_due, DriveEnd, Node, Wire};
+use crate::clock::Epoch;
 use crate::InternalLink;
 
 /// Runs `node` until it is done, `deadline` (from the start) passes, the router closes or
@@ -20,10 +21,8 @@ pub async fn drive(
     max_idle: Duration,
     deadline: Option<Duration>,
 ) -> DriveEnd {
+    let epoch = Epoch::now();
     let start = TokioInstant::now();
-    let clock = |at: TokioInstant| {
-        Instant::from_nanos(u64::try_from(at.duration_since(start).as_nanos()).unwrap_or(u64::MAX))
-    };
     let mut decoder: Decoder<MavMessage> = Decoder::new();
     let mut wire = Wire::new();
     let ctrl_c = tokio::signal::ctrl_c();
@@ -32,7 +31,7 @@ pub async fn drive(
         if deadline.is_some_and(|d| start.elapsed() >= d) {
             return DriveEnd::Deadline;
         }
-        let now = clock(TokioInstant::now());
+        let now = epoch.instant();
         if is_due(node, now) {
             node.handle_timeout(now);
         }
@@ -43,13 +42,15 @@ pub async fn drive(
             return DriveEnd::Done;
         }
         let idle_until = TokioInstant::now() + max_idle;
-        let wake =
-            node.poll_timeout().map_or(idle_until, |t| (start + t.since_epoch()).min(idle_until));
+        let wake = node
+            .poll_timeout()
+            .and_then(|t| epoch.to_tokio(t))
+            .map_or(idle_until, |t| t.min(idle_until));
         let wake = deadline.map_or(wake, |d| wake.min(start + d));
         tokio::select! {
             frame = link.rx.recv() => {
                 let Some(frame) = frame else { return DriveEnd::RouterClosed };
-                let now = clock(TokioInstant::now());
+                let now = epoch.instant();
                 for event in decoder.feed(&frame) {
                     match event {
                         Ok(decoded) => node.handle_message(now, &decoded.header, &decoded.message),
