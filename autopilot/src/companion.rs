@@ -93,20 +93,17 @@ impl CompanionCore {
     /// hands the vehicle back to a hold mode. [`Self::tick`] must keep being called until
     /// [`Self::release_settled`] so the mode command is resent and confirmed.
     pub fn release(&mut self, now: Instant) {
-        // the session still keeps f64 seconds inside
-        let now_s = now.as_secs_f64();
         if self.released {
             return;
         }
         self.released = true;
         self.runner.controller_mut().stop(now);
-        self.session.release(now_s);
+        self.session.release(now);
     }
 
     /// A frame from the link.
     pub fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
-        let now_s = now.as_secs_f64();
-        let Some(obs) = self.session.handle_message(now_s, header, message) else { return };
+        let Some(obs) = self.session.handle_message(now, header, message) else { return };
         match obs {
             Observation::Status(s) => self.runner.handle_status(now, s),
             Observation::Position(p) => {
@@ -135,12 +132,11 @@ impl CompanionCore {
 
     /// One control tick (call at the control rate). `truth_m`: the true wall distance if known.
     pub fn tick(&mut self, now: Instant, truth_m: Option<f64>) {
-        let now_s = now.as_secs_f64();
         if !self.started && self.session.flavour().is_some() && self.have_position && self.have_yaw
         {
             self.started = true;
             self.runner.start(now);
-            self.session.engage(now_s);
+            self.session.engage(now);
         }
         if let Handshake::Failed(why) = self.session.handshake() {
             if !self.released {
@@ -151,7 +147,7 @@ impl CompanionCore {
         if self.started {
             if let Some(sp) = self.runner.tick(now, truth_m) {
                 if !self.released {
-                    self.session.send_setpoint(now_s, &sp);
+                    self.session.send_setpoint(now, &sp);
                 }
             }
         }
@@ -170,10 +166,13 @@ impl CompanionCore {
                 )
             );
             if !pilot {
-                self.session.release(now_s);
+                self.session.release(now);
             }
         }
-        self.session.poll(now_s);
+        // the session's timers (HEARTBEAT, retries, PX4 repetition) ride on the control tick, at
+        // most one CONTROL_PERIOD late, as they always did: serving them at their own
+        // AutopilotSession::poll_timeout would move command retries off the 50 ms grid
+        self.session.handle_timeout(now);
     }
 
     pub fn poll_transmit(&mut self) -> Option<MavMessage> {

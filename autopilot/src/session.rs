@@ -25,7 +25,8 @@ use crate::modes::{
     companion_custom_mode, fallback_hold_custom_mode, hold_custom_mode, is_companion_mode,
     set_mode_params, Flavour,
 };
-use crate::streams::{StreamRequester, ATTITUDE_ID, LOCAL_POSITION_NED_ID};
+use crate::streams::{StreamRequester, ATTITUDE_ID, F64_TIMER_SLACK, LOCAL_POSITION_NED_ID};
+use propsonar_time::Instant;
 use propsonar_control::inputs::{LocalPosition, RangeSample, VehicleStatus};
 use propsonar_control::setpoint::{Setpoint, SetpointKind};
 
@@ -308,21 +309,22 @@ impl AutopilotSession {
     /// A frame from the link (not signed, or the link does not say).
     pub fn handle_message(
         &mut self,
-        now_s: f64,
+        now: Instant,
         header: &MavHeader,
         message: &MavMessage,
     ) -> Option<Observation> {
-        self.handle_frame(now_s, header, message, false)
+        self.handle_frame(now, header, message, false)
     }
 
     /// A frame from the link; `signed`: the link layer checked its MAVLink 2 signature.
     pub fn handle_frame(
         &mut self,
-        now_s: f64,
+        now: Instant,
         header: &MavHeader,
         message: &MavMessage,
         signed: bool,
     ) -> Option<Observation> {
+        let now_s = now.as_secs_f64();
         let sender = (u8::try_from(header.system_id).ok()?, header.component_id);
         if let MavMessage::HEARTBEAT(hb) = message {
             return self.handle_heartbeat(now_s, sender, hb);
@@ -336,14 +338,14 @@ impl AutopilotSession {
         }
         match message {
             MavMessage::LOCAL_POSITION_NED(p) => {
-                self.streams.saw(now_s, LOCAL_POSITION_NED_ID);
+                self.streams.saw(now, LOCAL_POSITION_NED_ID);
                 Some(Observation::Position(LocalPosition {
                     position_ned_m: [f64::from(p.x), f64::from(p.y), f64::from(p.z)],
                     velocity_ned_m_s: [f64::from(p.vx), f64::from(p.vy), f64::from(p.vz)],
                 }))
             }
             MavMessage::ATTITUDE(a) => {
-                self.streams.saw(now_s, ATTITUDE_ID);
+                self.streams.saw(now, ATTITUDE_ID);
                 Some(Observation::Yaw(f64::from(a.yaw)))
             }
             MavMessage::COMMAND_ACK(ack) => {
@@ -433,7 +435,8 @@ impl AutopilotSession {
     }
 
     /// Starts the handshake: PX4 streams first; ArduPilot asks for GUIDED at once.
-    pub fn engage(&mut self, now_s: f64) {
+    pub fn engage(&mut self, now: Instant) {
+        let now_s = now.as_secs_f64();
         let Some(flavour) = self.flavour() else { return };
         self.handshake = match flavour {
             Flavour::Px4 => Handshake::Streaming { since_s: now_s },
@@ -448,7 +451,8 @@ impl AutopilotSession {
     /// Hands the vehicle back: stops streaming setpoints and asks for the flavour's hold mode
     /// (ArduPilot LOITER, then BRAKE if refused; PX4 AUTO.LOITER, then POSCTL), resending until
     /// COMMAND_ACK accepts it; [`Self::release_status`] reports when a HEARTBEAT confirms it.
-    pub fn release(&mut self, now_s: f64) {
+    pub fn release(&mut self, now: Instant) {
+        let now_s = now.as_secs_f64();
         self.stop_streaming();
         if matches!(self.release, ReleaseStatus::Pending { .. } | ReleaseStatus::Confirmed { .. }) {
             return;
@@ -601,7 +605,8 @@ impl AutopilotSession {
     }
 
     /// The controller's setpoint for the autopilot.
-    pub fn send_setpoint(&mut self, now_s: f64, setpoint: &Setpoint) {
+    pub fn send_setpoint(&mut self, now: Instant, setpoint: &Setpoint) {
+        let now_s = now.as_secs_f64();
         let Some((sys, comp, flavour)) = self.autopilot else { return };
         let msg = setpoint_message(flavour, setpoint, sys, comp, (now_s * 1000.0) as u32);
         self.last_setpoint = Some(msg.clone());
@@ -620,8 +625,34 @@ impl AutopilotSession {
         self.last_setpoint = None;
     }
 
+    /// When [`Self::handle_timeout`] next has work: our HEARTBEAT, the stream requests, PX4's
+    /// setpoint repetition and pre-stream, a command's retry or give-up. Always armed (the
+    /// HEARTBEAT); a call before it does nothing that a call at it would not.
+    pub fn poll_timeout(&self) -> Option<Instant> {
+        let at = Instant::at_or_after_secs_f64;
+        let mut due = at(self.next_heartbeat_s);
+        if let Some(t) = self.streams.poll_timeout() {
+            due = due.min(t);
+        }
+        if self.flavour() == Some(Flavour::Px4) {
+            if self.last_setpoint.is_some() {
+                let repeat_s = self.last_setpoint_s + 1.0 / self.config.px4_stream_rate_hz;
+                due = due.min(at(repeat_s - 1e-9) + F64_TIMER_SLACK);
+            }
+            if let (Handshake::Streaming { since_s }, Some(t0)) = (&self.handshake, self.first_stream_s)
+            {
+                due = due.min(at(t0.max(*since_s) + self.config.px4_prestream_s) + F64_TIMER_SLACK);
+            }
+        }
+        if let Some(p) = self.pending {
+            due = due.min(at(p.sent_at_s + p.timeout_s) + F64_TIMER_SLACK);
+        }
+        Some(due)
+    }
+
     /// Timers: our HEARTBEAT, PX4 stream repetition, the PX4 pre-stream, command retries.
-    pub fn poll(&mut self, now_s: f64) {
+    pub fn handle_timeout(&mut self, now: Instant) {
+        let now_s = now.as_secs_f64();
         if now_s >= self.next_heartbeat_s {
             self.next_heartbeat_s = now_s + 1.0;
             self.outbox.push_back(MavMessage::HEARTBEAT(HEARTBEAT_DATA {
@@ -634,7 +665,7 @@ impl AutopilotSession {
             }));
         }
         let outbox = &mut self.outbox;
-        self.streams.poll(now_s, |m| outbox.push_back(m));
+        self.streams.poll(now, |m| outbox.push_back(m));
         let Some(flavour) = self.flavour() else { return };
         if flavour == Flavour::Px4 {
             if let Some(mut msg) = self.last_setpoint.clone() {
@@ -766,6 +797,10 @@ mod tests {
     use super::*;
     use propsonar_control::events::HoldReason;
 
+    fn at(now_s: f64) -> Instant {
+        Instant::from_secs_f64(now_s)
+    }
+
     fn heartbeat(autopilot: MavAutopilot, custom_mode: u32, armed: bool) -> MavMessage {
         let mut base_mode = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
         if armed {
@@ -805,7 +840,7 @@ mod tests {
     fn px4_streams_for_the_prestream_time_before_asking_for_offboard_and_retries() {
         let mut s = AutopilotSession::new(SessionConfig::default());
         let obs = s.handle_message(
-            0.0,
+            at(0.0),
             &autopilot_header(),
             &heartbeat(MavAutopilot::MAV_AUTOPILOT_PX4, 3 << 16, true),
         );
@@ -814,16 +849,16 @@ mod tests {
             Some(Observation::Status(VehicleStatus { armed: true, companion_mode: false }))
         );
         assert_eq!(s.flavour(), Some(Flavour::Px4));
-        s.engage(0.0);
+        s.engage(at(0.0));
         let mut t = 0.0;
         let mut first_mode_request = None;
         let mut setpoints = 0;
         // 1.3 s of pre-stream, then 6 attempts 0.5 s apart
         while t < 6.0 {
             if t == 0.0 {
-                s.send_setpoint(t, &hold());
+                s.send_setpoint(at(t), &hold());
             }
-            s.poll(t);
+            s.handle_timeout(at(t));
             for m in drain(&mut s) {
                 match m {
                     MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp) => {
@@ -852,11 +887,11 @@ mod tests {
     fn ardupilot_gets_guided_then_arm_and_body_offset_targets_not_repeated() {
         let mut s = AutopilotSession::new(SessionConfig::default());
         s.handle_message(
-            0.0,
+            at(0.0),
             &autopilot_header(),
             &heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA, 5, false),
         );
-        s.engage(0.0);
+        s.engage(at(0.0));
         let msgs = drain(&mut s);
         assert!(msgs.iter().any(|m| matches!(m, MavMessage::COMMAND_LONG(c) if c.command == MavCmd::MAV_CMD_DO_SET_MODE && c.param2 == 4.0)));
         let ack = |command| {
@@ -868,14 +903,14 @@ mod tests {
                 ..Default::default()
             })
         };
-        s.handle_message(0.1, &autopilot_header(), &ack(MavCmd::MAV_CMD_DO_SET_MODE));
+        s.handle_message(at(0.1), &autopilot_header(), &ack(MavCmd::MAV_CMD_DO_SET_MODE));
         assert_eq!(s.handshake(), &Handshake::Arming);
         assert!(drain(&mut s).iter().any(|m| matches!(m, MavMessage::COMMAND_LONG(c) if c.command == MavCmd::MAV_CMD_COMPONENT_ARM_DISARM && c.param1 == 1.0)));
-        s.handle_message(0.2, &autopilot_header(), &ack(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM));
+        s.handle_message(at(0.2), &autopilot_header(), &ack(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM));
         assert_eq!(s.handshake(), &Handshake::Done);
-        s.send_setpoint(0.3, &hold());
+        s.send_setpoint(at(0.3), &hold());
         for t in [0.35, 0.4, 0.5, 0.9] {
-            s.poll(t);
+            s.handle_timeout(at(t));
         }
         let sps: Vec<_> = drain(&mut s)
             .into_iter()
@@ -902,7 +937,7 @@ mod tests {
             ..Default::default()
         };
         let obs = s.handle_message(
-            0.0,
+            at(0.0),
             &MavHeader { system_id: 1, component_id: 158, sequence: 0 },
             &MavMessage::DISTANCE_SENSOR(ds.clone()),
         );
@@ -912,7 +947,7 @@ mod tests {
         assert!((sample.variance_m2.expect("known") - 4e-4).abs() < 1e-12);
         let far = DISTANCE_SENSOR_DATA { current_distance: 201, ..ds };
         let obs = s.handle_message(
-            0.0,
+            at(0.0),
             &MavHeader { system_id: 1, component_id: 158, sequence: 0 },
             &MavMessage::DISTANCE_SENSOR(far),
         );
@@ -941,30 +976,30 @@ mod tests {
         let mut s = AutopilotSession::new(SessionConfig::default());
         // an outside peer, a sensor on another vehicle, the right compid on the wrong sysid
         for h in [from(42, 158), from(2, 158), from(1, 160), from(255, 190)] {
-            assert_eq!(s.handle_message(0.0, &h, &ds(30)), None, "{h:?}");
+            assert_eq!(s.handle_message(at(0.0), &h, &ds(30)), None, "{h:?}");
         }
         assert_eq!(s.foreign().ranges, 4);
-        let acoustic = s.handle_message(0.1, &from(1, 158), &ds(30));
+        let acoustic = s.handle_message(at(0.1), &from(1, 158), &ds(30));
         assert!(matches!(acoustic, Some(Observation::Range { source: RangeSource::Acoustic, .. })));
-        let laser = s.handle_message(0.1, &from(1, 159), &ds(30));
+        let laser = s.handle_message(at(0.1), &from(1, 159), &ds(30));
         assert!(matches!(laser, Some(Observation::Range { source: RangeSource::Rangefinder, .. })));
         // the autopilot's own DISTANCE_SENSOR stream: ignored, not counted as foreign
-        assert_eq!(s.handle_message(0.2, &autopilot_header(), &ds(30)), None);
+        assert_eq!(s.handle_message(at(0.2), &autopilot_header(), &ds(30)), None);
         assert_eq!(s.foreign().ranges, 4);
         // configured ids elsewhere
         let cfg = SessionConfig { acoustic_sensor_id: (7, 42), ..SessionConfig::for_vehicle(7) };
         let mut s = AutopilotSession::new(cfg);
-        assert_eq!(s.handle_message(0.0, &from(1, 158), &ds(30)), None);
-        assert!(s.handle_message(0.0, &from(7, 42), &ds(30)).is_some());
+        assert_eq!(s.handle_message(at(0.0), &from(1, 158), &ds(30)), None);
+        assert!(s.handle_message(at(0.0), &from(7, 42), &ds(30)).is_some());
     }
 
     #[test]
     fn signed_sensors_required_means_unsigned_frames_are_not_used() {
         let cfg = SessionConfig { require_signed_sensors: true, ..SessionConfig::default() };
         let mut s = AutopilotSession::new(cfg);
-        assert_eq!(s.handle_frame(0.0, &from(1, 158), &ds(30), false), None);
+        assert_eq!(s.handle_frame(at(0.0), &from(1, 158), &ds(30), false), None);
         assert_eq!(s.foreign().ranges, 1);
-        assert!(s.handle_frame(0.0, &from(1, 158), &ds(30), true).is_some());
+        assert!(s.handle_frame(at(0.0), &from(1, 158), &ds(30), true).is_some());
     }
 
     #[test]
@@ -972,16 +1007,16 @@ mod tests {
         let mut s = AutopilotSession::new(SessionConfig::default());
         let hb = heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA, 4, true);
         // a second vehicle (or a spoofer) on the same network heartbeats first
-        assert_eq!(s.handle_message(0.0, &from(2, 1), &hb), None);
-        assert_eq!(s.handle_message(0.0, &from(1, 2), &hb), None);
+        assert_eq!(s.handle_message(at(0.0), &from(2, 1), &hb), None);
+        assert_eq!(s.handle_message(at(0.0), &from(1, 2), &hb), None);
         assert_eq!(s.autopilot_id(), None);
         assert_eq!(s.foreign().autopilots, 2);
         let pos = MavMessage::LOCAL_POSITION_NED(Default::default());
-        assert_eq!(s.handle_message(0.1, &from(2, 1), &pos), None, "its position is not used");
+        assert_eq!(s.handle_message(at(0.1), &from(2, 1), &pos), None, "its position is not used");
         let px4 = heartbeat(MavAutopilot::MAV_AUTOPILOT_PX4, 6 << 16, true);
-        assert!(s.handle_message(0.2, &autopilot_header(), &px4).is_some());
+        assert!(s.handle_message(at(0.2), &autopilot_header(), &px4).is_some());
         assert_eq!((s.autopilot_id(), s.flavour()), (Some((1, 1)), Some(Flavour::Px4)));
-        assert_eq!(s.handle_message(0.3, &from(2, 1), &hb), None);
+        assert_eq!(s.handle_message(at(0.3), &from(2, 1), &hb), None);
         assert_eq!(s.flavour(), Some(Flavour::Px4), "the impostor does not change the flavour");
     }
 
@@ -1010,40 +1045,40 @@ mod tests {
     fn release_asks_for_loiter_falls_back_to_brake_and_is_confirmed_by_ack_and_heartbeat() {
         let mut s = AutopilotSession::new(SessionConfig::default());
         let guided = heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA, 4, true);
-        s.handle_message(0.0, &autopilot_header(), &guided);
-        s.send_setpoint(0.0, &hold());
+        s.handle_message(at(0.0), &autopilot_header(), &guided);
+        s.send_setpoint(at(0.0), &hold());
         drain(&mut s);
-        s.release(10.0);
+        s.release(at(10.0));
         assert_eq!(s.handshake(), &Handshake::Released);
         assert_eq!(mode_requests(&drain(&mut s)), vec![5.0], "LOITER first");
         // no answer: resent quickly
-        s.poll(10.3);
+        s.handle_timeout(at(10.3));
         assert_eq!(mode_requests(&drain(&mut s)), vec![5.0]);
         // LOITER refused (no position estimate good enough): BRAKE
         s.handle_message(
-            10.35,
+            at(10.35),
             &autopilot_header(),
             &ack(MavCmd::MAV_CMD_DO_SET_MODE, MavResult::MAV_RESULT_FAILED),
         );
         assert_eq!(mode_requests(&drain(&mut s)), vec![17.0]);
         s.handle_message(
-            10.4,
+            at(10.4),
             &autopilot_header(),
             &ack(MavCmd::MAV_CMD_DO_SET_MODE, MavResult::MAV_RESULT_ACCEPTED),
         );
         assert!(matches!(s.release_status(), ReleaseStatus::Pending { acked: true, .. }));
         // a HEARTBEAT still in GUIDED does not confirm it; one in BRAKE does
-        s.handle_message(10.5, &autopilot_header(), &guided);
+        s.handle_message(at(10.5), &autopilot_header(), &guided);
         assert!(matches!(s.release_status(), ReleaseStatus::Pending { .. }));
         let brake = heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA, 17, true);
-        s.handle_message(10.9, &autopilot_header(), &brake);
+        s.handle_message(at(10.9), &autopilot_header(), &brake);
         let ReleaseStatus::Confirmed { after_s } = s.release_status() else {
             panic!("{:?}", s.release_status())
         };
         assert!((after_s - 0.9).abs() < 1e-9);
         // and no setpoint after the release, however long we poll
         for i in 0..40 {
-            s.poll(11.0 + f64::from(i) * 0.05);
+            s.handle_timeout(at(11.0 + f64::from(i) * 0.05));
         }
         assert!(drain(&mut s)
             .iter()
@@ -1054,20 +1089,20 @@ mod tests {
     fn px4_release_stops_the_stream_and_asks_for_auto_loiter() {
         let mut s = AutopilotSession::new(SessionConfig::default());
         let offboard = heartbeat(MavAutopilot::MAV_AUTOPILOT_PX4, 6 << 16, true);
-        s.handle_message(0.0, &autopilot_header(), &offboard);
-        s.send_setpoint(0.0, &hold());
-        s.release(0.1);
+        s.handle_message(at(0.0), &autopilot_header(), &offboard);
+        s.send_setpoint(at(0.0), &hold());
+        s.release(at(0.1));
         let msgs = drain(&mut s);
         assert_eq!(mode_requests(&msgs), vec![4.0]);
         for i in 0..20 {
-            s.poll(0.1 + f64::from(i) * 0.05);
+            s.handle_timeout(at(0.1 + f64::from(i) * 0.05));
         }
         assert!(drain(&mut s)
             .iter()
             .all(|m| !matches!(m, MavMessage::SET_POSITION_TARGET_LOCAL_NED(_))));
         // every attempt unanswered: failed, reported
         for i in 0..40 {
-            s.poll(2.0 + f64::from(i) * 0.25);
+            s.handle_timeout(at(2.0 + f64::from(i) * 0.25));
         }
         assert_eq!(s.release_status(), ReleaseStatus::Failed);
     }
@@ -1075,11 +1110,11 @@ mod tests {
     #[test]
     fn the_session_asks_the_autopilot_for_position_and_attitude_until_they_arrive() {
         let mut s = AutopilotSession::new(SessionConfig::default());
-        s.poll(0.0);
+        s.handle_timeout(at(0.0));
         assert!(drain(&mut s).iter().all(|m| !matches!(m, MavMessage::COMMAND_LONG(_))));
         let hb = heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA, 5, false);
-        s.handle_message(0.0, &autopilot_header(), &hb);
-        s.poll(0.05);
+        s.handle_message(at(0.0), &autopilot_header(), &hb);
+        s.handle_timeout(at(0.05));
         let asked: Vec<f32> = drain(&mut s)
             .iter()
             .filter_map(|m| match m {
@@ -1093,15 +1128,34 @@ mod tests {
             .collect();
         assert_eq!(asked, vec![32.0, 30.0]);
         s.handle_message(
-            0.2,
+            at(0.2),
             &autopilot_header(),
             &MavMessage::LOCAL_POSITION_NED(Default::default()),
         );
-        s.handle_message(0.2, &autopilot_header(), &MavMessage::ATTITUDE(Default::default()));
-        s.poll(1.5);
+        s.handle_message(at(0.2), &autopilot_header(), &MavMessage::ATTITUDE(Default::default()));
+        s.handle_timeout(at(1.5));
         assert!(
             drain(&mut s).iter().all(|m| !matches!(m, MavMessage::COMMAND_LONG(_))),
             "arrived: no more requests"
         );
+    }
+
+    #[test]
+    fn poll_timeout_is_the_heartbeat_then_a_command_retry() {
+        let mut s = AutopilotSession::new(SessionConfig::default());
+        assert_eq!(s.poll_timeout(), Some(Instant::ZERO), "our first HEARTBEAT");
+        s.handle_timeout(at(0.0));
+        assert_eq!(s.poll_timeout(), Some(at(1.0)), "the next HEARTBEAT");
+        let guided = heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA, 5, true);
+        s.handle_message(at(0.1), &autopilot_header(), &guided);
+        s.engage(at(0.1));
+        s.handle_timeout(at(0.1));
+        assert!(s.poll_timeout() > Some(at(0.1)), "the stream requests went out");
+        let retry = s.poll_timeout().expect("armed");
+        let timeout_s = SessionConfig::default().command_timeout_s;
+        assert!(retry > at(0.1 + timeout_s) && retry < at(0.11 + timeout_s), "{retry:?}");
+        drain(&mut s);
+        s.handle_timeout(retry);
+        assert_eq!(mode_requests(&drain(&mut s)).len(), 1, "resent at its timeout");
     }
 }

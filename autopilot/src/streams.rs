@@ -13,6 +13,7 @@ use propsonar_dialect::propsonar::{
 use propsonar_dialect::MessageData;
 
 use crate::modes::Flavour;
+use propsonar_time::{Duration, Instant};
 
 /// Ask again this long after a request that brought nothing (s).
 pub const REQUEST_RETRY_S: f64 = 1.0;
@@ -28,6 +29,9 @@ const DATA_STREAM_POSITION: MavDataStream = MavDataStream::MAV_DATA_STREAM_POSIT
 const DATA_STREAM_EXTRA1: MavDataStream = MavDataStream::MAV_DATA_STREAM_EXTRA1;
 /// Microseconds per second (SET_MESSAGE_INTERVAL takes the interval in us).
 const US_PER_S: f64 = 1e6;
+/// A timer kept as a difference of `f64` seconds is reported this much late, so a call at the
+/// reported time always finds it due (the subtraction rounds).
+pub(crate) const F64_TIMER_SLACK: Duration = Duration::from_micros(1);
 
 /// One message a peer needs, at a rate.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -91,15 +95,20 @@ impl StreamRequester {
     }
 
     /// A message from the target arrived.
-    pub fn saw(&mut self, now_s: f64, message_id: u32) {
+    pub fn saw(&mut self, now: Instant, message_id: u32) {
+        let now_s = now.as_secs_f64();
         for w in self.wanted.iter_mut().filter(|w| w.message_id == message_id) {
             w.last_seen_s = Some(now_s);
+        }
+        // everything arrives: the next request is a first one again (what `poll` would find)
+        if self.wanted.iter().all(|w| Self::fresh(w, now_s)) {
+            self.first_request_s = None;
         }
     }
 
     /// True when every wanted message arrived recently.
-    pub fn all_arriving(&self, now_s: f64) -> bool {
-        self.wanted.iter().all(|w| Self::fresh(w, now_s))
+    pub fn all_arriving(&self, now: Instant) -> bool {
+        self.wanted.iter().all(|w| Self::fresh(w, now.as_secs_f64()))
     }
 
     /// Requests sent so far (retries included).
@@ -111,9 +120,32 @@ impl StreamRequester {
         w.last_seen_s.is_some_and(|t| now_s - t <= SEEN_FRESH_S)
     }
 
-    /// Requests due at `now_s`, handed to `send`; logs a warning when something is still missing
+    /// When [`Self::poll`] next has work: a request once something is missing and the retry time
+    /// has come, the missing-message warning, or the moment a wanted message goes stale (`None`:
+    /// no target yet). A call before then sends nothing.
+    pub fn poll_timeout(&self) -> Option<Instant> {
+        self.target?;
+        let stale = self
+            .wanted
+            .iter()
+            .map(|w| {
+                w.last_seen_s.map_or(Instant::ZERO, |t| {
+                    Instant::at_or_after_secs_f64(t + SEEN_FRESH_S) + F64_TIMER_SLACK
+                })
+            })
+            .min()?;
+        let mut due = stale.max(Instant::at_or_after_secs_f64(self.next_request_s));
+        if let Some(t0) = self.first_request_s {
+            let warn_s = (t0 + MISSING_WARN_S).max(self.next_warn_s);
+            due = due.min(stale.max(Instant::at_or_after_secs_f64(warn_s) + F64_TIMER_SLACK));
+        }
+        Some(due)
+    }
+
+    /// Requests due at `now`, handed to `send`; logs a warning when something is still missing
     /// `MISSING_WARN_S` after the first request.
-    pub fn poll(&mut self, now_s: f64, mut send: impl FnMut(MavMessage)) {
+    pub fn poll(&mut self, now: Instant, mut send: impl FnMut(MavMessage)) {
+        let now_s = now.as_secs_f64();
         let Some((sys, comp, flavour)) = self.target else { return };
         let missing: Vec<Wanted> =
             self.wanted.iter().copied().filter(|w| !Self::fresh(w, now_s)).collect();
@@ -169,9 +201,13 @@ impl StreamRequester {
 mod tests {
     use super::*;
 
+    fn at(now_s: f64) -> Instant {
+        Instant::from_secs_f64(now_s)
+    }
+
     fn drain(r: &mut StreamRequester, now_s: f64) -> Vec<MavMessage> {
         let mut out = Vec::new();
-        r.poll(now_s, |m| out.push(m));
+        r.poll(at(now_s), |m| out.push(m));
         out
     }
 
@@ -200,15 +236,15 @@ mod tests {
         let legacy = retry.iter().any(|m| matches!(m, MavMessage::REQUEST_DATA_STREAM(d) if d.req_stream_id == MavDataStream::MAV_DATA_STREAM_POSITION && d.req_message_rate == 20 && d.start_stop == 1));
         assert!(legacy, "{retry:?}");
         // position arrives: only attitude is asked for from now on
-        r.saw(1.5, LOCAL_POSITION_NED_ID);
+        r.saw(at(1.5), LOCAL_POSITION_NED_ID);
         let third = drain(&mut r, 2.0);
         assert!(third
             .iter()
             .all(|m| !matches!(m, MavMessage::COMMAND_LONG(c) if c.param1 == 32.0)));
         assert!(!third.is_empty());
-        r.saw(2.1, ATTITUDE_ID);
-        r.saw(2.1, LOCAL_POSITION_NED_ID);
-        assert!(r.all_arriving(2.2));
+        r.saw(at(2.1), ATTITUDE_ID);
+        r.saw(at(2.1), LOCAL_POSITION_NED_ID);
+        assert!(r.all_arriving(at(2.2)));
         assert!(drain(&mut r, 3.5).is_empty(), "everything arrives: quiet");
         // the stream stops: asked for again
         assert!(!drain(&mut r, 10.0).is_empty());
@@ -223,5 +259,21 @@ mod tests {
             assert!(sent.iter().all(|m| matches!(m, MavMessage::COMMAND_LONG(_))), "{sent:?}");
         }
         assert_eq!(r.attempts(), 4);
+    }
+
+    #[test]
+    fn poll_timeout_says_when_the_next_request_or_staleness_is_due() {
+        let mut r = StreamRequester::position_and_attitude(20.0, "test");
+        assert_eq!(r.poll_timeout(), None, "no target");
+        r.set_target(1, 1, Flavour::Px4);
+        assert_eq!(r.poll_timeout(), Some(Instant::ZERO), "ask at once");
+        assert_eq!(drain(&mut r, 0.0).len(), 2);
+        assert_eq!(r.poll_timeout(), Some(at(REQUEST_RETRY_S)), "the retry");
+        r.saw(at(0.3), LOCAL_POSITION_NED_ID);
+        r.saw(at(0.3), ATTITUDE_ID);
+        let stale = r.poll_timeout().expect("armed");
+        assert!(stale > at(0.3 + SEEN_FRESH_S) && stale < at(0.31 + SEEN_FRESH_S), "{stale:?}");
+        assert!(drain(&mut r, stale.as_secs_f64() - 0.01).is_empty(), "still fresh");
+        assert_eq!(drain(&mut r, stale.as_secs_f64()).len(), 2, "stale at its timeout: asked");
     }
 }

@@ -52,6 +52,18 @@ impl Instant {
         Instant { nanos: (nanos + 0.5) as u64 }
     }
 
+    /// The first instant whose [`Instant::as_secs_f64`] is `>= secs`: the due time of a timer a
+    /// core keeps in `f64` seconds and compares with `now.as_secs_f64() >= due_s` (rounding to the
+    /// nearest nanosecond could give an instant at which that test is still false).
+    pub fn at_or_after_secs_f64(secs: f64) -> Self {
+        let t = Instant::from_secs_f64(secs);
+        if t.as_secs_f64() < secs && t != Instant::MAX {
+            Instant { nanos: t.nanos + 1 }
+        } else {
+            t
+        }
+    }
+
     /// Nanoseconds since the epoch.
     pub const fn as_nanos(self) -> u64 {
         self.nanos
@@ -201,6 +213,17 @@ mod tests {
         assert_eq!(duration_from_secs_f64(-1.0), Duration::ZERO);
         assert_eq!(duration_from_secs_f64(f64::NAN), Duration::ZERO);
         assert_eq!(secs_f64(Duration::from_millis(250)), 0.25);
+    }
+
+    #[test]
+    fn at_or_after_passes_the_f64_test_it_stands_for() {
+        for secs in [0.0, 0.1, 0.15 + 1.0, 1.0 / 3.0, 2.0 / 48_000.0 * 1_024.0, 1234.5678901234] {
+            let t = Instant::at_or_after_secs_f64(secs);
+            assert!(t.as_secs_f64() >= secs, "{secs}");
+            assert!((t - Duration::from_nanos(1)).as_secs_f64() < secs || t == Instant::ZERO);
+        }
+        assert_eq!(Instant::at_or_after_secs_f64(f64::NEG_INFINITY), Instant::ZERO);
+        assert_eq!(Instant::at_or_after_secs_f64(f64::INFINITY), Instant::MAX);
     }
 
     #[test]
