@@ -26,9 +26,9 @@ use crate::modes::{
     set_mode_params, Flavour,
 };
 use crate::streams::{StreamRequester, ATTITUDE_ID, F64_TIMER_SLACK, LOCAL_POSITION_NED_ID};
-use propsonar_time::Instant;
 use propsonar_control::inputs::{LocalPosition, RangeSample, VehicleStatus};
 use propsonar_control::setpoint::{Setpoint, SetpointKind};
+use propsonar_time::Instant;
 
 /// MAV_COMP_ID_ONBOARD_COMPUTER: the companion's component id (common.xml).
 pub const COMPANION_COMPONENT_ID: u8 = 191;
@@ -639,7 +639,8 @@ impl AutopilotSession {
                 let repeat_s = self.last_setpoint_s + 1.0 / self.config.px4_stream_rate_hz;
                 due = due.min(at(repeat_s - 1e-9) + F64_TIMER_SLACK);
             }
-            if let (Handshake::Streaming { since_s }, Some(t0)) = (&self.handshake, self.first_stream_s)
+            if let (Handshake::Streaming { since_s }, Some(t0)) =
+                (&self.handshake, self.first_stream_s)
             {
                 due = due.min(at(t0.max(*since_s) + self.config.px4_prestream_s) + F64_TIMER_SLACK);
             }

@@ -8,6 +8,7 @@ use propsonar_dialect::{distance_sensor_from_estimate, DistanceSensorConfig};
 use propsonar_dsp::{Estimator, EstimatorConfig, Extraction, Geometry, Method, RustFft};
 use propsonar_sim::scene::{ActuatorNoise, NoiseColor, PropellerSound, Reflection};
 use propsonar_sim::{Scene, SignalModel, Simulator};
+use propsonar_time::Instant;
 
 use super::sensor::{SensorReading, WallSensor};
 
@@ -126,8 +127,8 @@ impl WallSensor for AcousticSensor {
 
     fn measure(
         &mut self,
-        _t0_s: f64,
-        _t1_s: f64,
+        _t0: Instant,
+        _t1: Instant,
         track: &dyn Fn(f64) -> f64,
         _speed: f64,
     ) -> Option<SensorReading> {

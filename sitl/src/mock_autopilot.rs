@@ -32,6 +32,7 @@ use propsonar_autopilot::modes::{
     companion_custom_mode, custom_mode_from_params, is_companion_mode, px4_custom_mode,
     px4_main_mode, Flavour, ARDUCOPTER_LOITER, PX4_MAIN_POSCTL,
 };
+use propsonar_time::{Duration, Instant};
 
 /// ArduPilot GUID_TIMEOUT default (s): a velocity target older than this stops the vehicle.
 pub const GUID_TIMEOUT_S: f64 = 3.0;
@@ -41,8 +42,10 @@ pub const COM_OF_LOSS_T_S: f64 = 1.0;
 pub const OFFBOARD_PRESTREAM_S: f64 = 1.0;
 /// ... with no gap longer than this (s), i.e. above 2 Hz.
 pub const OFFBOARD_MAX_GAP_S: f64 = 0.5;
-/// Physics step (s).
+/// Physics step (s): the physics clock counts it in `f64` seconds.
 pub const PHYSICS_DT_S: f64 = 0.002;
+/// The physics step as the vehicle takes it.
+const PHYSICS_DT: Duration = Duration::from_millis(2);
 /// Stream rates (Hz): HEARTBEAT 1 Hz (MAVLink microservice rule); position and attitude at 20 Hz,
 /// what companions usually request (SRn_POSITION / SET_MESSAGE_INTERVAL).
 pub const HEARTBEAT_RATE_HZ: f64 = 1.0;
@@ -197,8 +200,8 @@ impl MockAutopilot {
     }
 
     /// The pilot (RC) switches to the position-hold mode.
-    pub fn pilot_takes_over(&mut self, now_s: f64) {
-        self.set_mode(now_s, hold_mode(self.flavour));
+    pub fn pilot_takes_over(&mut self, now: Instant) {
+        self.set_mode(now.as_secs_f64(), hold_mode(self.flavour));
         self.text(MavSeverity::MAV_SEVERITY_INFO, "pilot: mode change");
     }
 
@@ -207,13 +210,50 @@ impl MockAutopilot {
         self.outbox.pop_front()
     }
 
-    /// Advances physics and streams to `now_s`.
-    pub fn advance(&mut self, now_s: f64) {
+    /// When the mock next has something to send or decide: its HEARTBEAT, a stream it was asked
+    /// for, or a failsafe (GUID_TIMEOUT, COM_OF_LOSS_T) that physics would trip. Physics itself
+    /// needs no call: [`Self::advance`] catches up to any `now`.
+    pub fn poll_timeout(&self) -> Option<Instant> {
+        let at = Instant::at_or_after_secs_f64;
+        let streams = [
+            self.position_interval_s.map(|_| self.next_position_s),
+            self.attitude_interval_s.map(|_| self.next_attitude_s),
+        ];
+        // a failsafe trips at the first physics step strictly past its deadline
+        let failsafe_s = match self.flavour {
+            Flavour::ArduPilot => self
+                .last_velocity_target_s
+                .filter(|_| matches!(self.vehicle.guidance(), Guidance::Velocity { .. }))
+                .map(|since| since + GUID_TIMEOUT_S),
+            Flavour::Px4 => self
+                .in_companion_mode()
+                .then(|| self.setpoint_times.back().copied())
+                .flatten()
+                .map(|last| last + COM_OF_LOSS_T_S),
+        };
+        let failsafe = failsafe_s.map(|t| at(t + PHYSICS_DT_S) + PHYSICS_DT);
+        streams
+            .into_iter()
+            .flatten()
+            .map(at)
+            .chain(failsafe)
+            .fold(at(self.next_heartbeat_s), Instant::min)
+            .into()
+    }
+
+    /// Physics, streams and failsafes due at `now` ([`Self::advance`]).
+    pub fn handle_timeout(&mut self, now: Instant) {
+        self.advance(now);
+    }
+
+    /// Advances physics and streams to `now`.
+    pub fn advance(&mut self, now: Instant) {
+        let now_s = now.as_secs_f64();
         while self.physics_s + PHYSICS_DT_S <= now_s {
             self.physics_s += PHYSICS_DT_S;
             let t = self.physics_s;
             self.failsafes(t);
-            self.vehicle.step(PHYSICS_DT_S);
+            self.vehicle.step(PHYSICS_DT);
         }
         if now_s >= self.next_heartbeat_s {
             self.next_heartbeat_s = now_s + 1.0 / HEARTBEAT_RATE_HZ;
@@ -330,8 +370,9 @@ impl MockAutopilot {
     }
 
     /// A message from a peer.
-    pub fn handle_message(&mut self, now_s: f64, header: &MavHeader, message: &MavMessage) {
-        self.advance(now_s);
+    pub fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
+        let now_s = now.as_secs_f64();
+        self.advance(now);
         match message {
             MavMessage::COMMAND_LONG(cmd) => self.handle_command(now_s, header, cmd),
             MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp) => self.handle_setpoint(now_s, sp),
@@ -596,7 +637,7 @@ mod tests {
             target_component: 1,
             ..Default::default()
         };
-        ap.handle_message(now, &gcs(), &MavMessage::COMMAND_LONG(cmd));
+        ap.handle_message(Instant::from_secs_f64(now), &gcs(), &MavMessage::COMMAND_LONG(cmd));
         let mut result = None;
         while let Some(m) = ap.poll_transmit() {
             if let MavMessage::COMMAND_ACK(ack) = m {
@@ -618,7 +659,11 @@ mod tests {
             coordinate_frame: frame,
             ..Default::default()
         };
-        ap.handle_message(now, &gcs(), &MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp));
+        ap.handle_message(
+            Instant::from_secs_f64(now),
+            &gcs(),
+            &MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp),
+        );
     }
 
     /// Position only, yaw ignored (common.xml POSITION_TARGET_TYPEMASK bits 3-8, 10, 11).
@@ -654,7 +699,7 @@ mod tests {
         }
         assert_eq!(ap.counters().applied, 4);
         // BODY_OFFSET_NED is an offset from the current position: 0.5 m ahead.
-        ap.advance(20.0);
+        ap.advance(Instant::from_secs_f64(20.0));
         assert!((ap.vehicle().position_ned_m()[0] - 0.5).abs() < 0.01);
     }
 
@@ -665,9 +710,9 @@ mod tests {
         command(&mut ap, 0.0, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0]);
         command(&mut ap, 0.0, MavCmd::MAV_CMD_DO_SET_MODE, [MODE_CUSTOM, 4.0, 0.0]);
         setpoint(&mut ap, 0.0, MavFrame::MAV_FRAME_BODY_NED, VELOCITY_ONLY, [0.2, 0.0, 0.0]);
-        ap.advance(2.5);
+        ap.advance(Instant::from_secs_f64(2.5));
         assert!(ap.vehicle().velocity_ned_m_s()[0] > 0.15, "flying at the commanded velocity");
-        ap.advance(5.0);
+        ap.advance(Instant::from_secs_f64(5.0));
         assert!(ap.vehicle().velocity_ned_m_s()[0].abs() < 0.01, "stopped after GUID_TIMEOUT");
     }
 
@@ -706,7 +751,7 @@ mod tests {
         );
         assert!(ap.in_companion_mode());
         // stop streaming: COM_OF_LOSS_T later PX4 is in POSCTL
-        ap.advance(t + COM_OF_LOSS_T_S + 0.1);
+        ap.advance(Instant::from_secs_f64(t + COM_OF_LOSS_T_S + 0.1));
         assert!(!ap.in_companion_mode());
         assert_eq!(px4_main_mode(ap.custom_mode()), PX4_MAIN_POSCTL);
     }

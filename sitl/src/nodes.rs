@@ -73,14 +73,15 @@ impl SensorSlot {
         self.next_due_s
     }
 
-    /// The reading(s) due by `now_s` as DISTANCE_SENSOR messages.
+    /// The reading(s) due by `now` as DISTANCE_SENSOR messages.
     fn poll(
         &mut self,
-        now_s: f64,
+        now: Instant,
         distance: &dyn Fn(f64) -> Option<f64>,
         speed_m_s: f64,
         out: &mut Vec<MavMessage>,
     ) {
+        let now_s = now.as_secs_f64();
         while now_s + TIME_EPSILON_S >= self.next_due_s {
             let t0 = self.frame_start_s;
             self.frame_start_s = self.next_due_s;
@@ -91,7 +92,7 @@ impl SensorSlot {
             }
             let Some(d_now) = distance(now_s) else { continue };
             let track = |t: f64| distance(t).unwrap_or(d_now);
-            let reading = self.sensor.measure(t0, now_s, &track, speed_m_s);
+            let reading = self.sensor.measure(Instant::from_secs_f64(t0), now, &track, speed_m_s);
             if self.keep_delay_bins > 0 {
                 if let Some(mut series) = self.sensor.delay_series() {
                     series.truncate(self.keep_delay_bins);
@@ -122,12 +123,11 @@ impl SensorBank {
 
     /// Takes the readings due at `now`.
     fn sample(&mut self, now: Instant) {
-        let now_s = now.as_secs_f64();
         let truth = &self.truth;
         let speed = truth.speed_m_s();
         for slot in &mut self.slots {
             let mut msgs = Vec::new();
-            slot.poll(now_s, &|t| Some(truth.distance_at_m(t)), speed, &mut msgs);
+            slot.poll(now, &|t| Some(truth.distance_at_m(t)), speed, &mut msgs);
             for m in msgs {
                 self.outbox.push((self.system_id, slot.component_id), m);
             }
@@ -242,13 +242,13 @@ impl SitlNode {
     fn step(&mut self, now: Instant) {
         let now_s = now.as_secs_f64();
         let ap = &mut self.autopilot;
-        ap.advance(now_s);
+        ap.advance(now);
         let d = self.wall_north_m - ap.vehicle().position_ned_m()[0];
         self.min_true_m = self.min_true_m.min(d);
         if let Some(t) = self.disturbances.pilot_takeover_s {
             if !self.taken_over && now_s >= t {
                 self.taken_over = true;
-                ap.pilot_takes_over(now_s);
+                ap.pilot_takes_over(now);
             }
         }
         ap.vehicle_mut().set_gust([self.disturbances.gust_m_s2(now_s), 0.0, 0.0]);
@@ -270,7 +270,7 @@ impl SitlNode {
 
 impl Node for SitlNode {
     fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
-        self.autopilot.handle_message(now.as_secs_f64(), header, message);
+        self.autopilot.handle_message(now, header, message);
     }
 
     fn poll_transmit(&mut self) -> Option<(Sender, MavMessage)> {
@@ -344,8 +344,9 @@ impl SensorOnlyNode {
 
     /// Where the vehicle is (north, m), its heading and speed: the simulator's truth where the
     /// autopilot publishes it, else its LOCAL_POSITION_NED estimate (with a warning, once).
-    fn pose(&mut self, now_s: f64) -> Option<(f64, f64, f64)> {
-        match self.truth.position_ne_m(now_s) {
+    fn pose(&mut self, now: Instant) -> Option<(f64, f64, f64)> {
+        let now_s = now.as_secs_f64();
+        match self.truth.position_ne_m(now) {
             Some((ne, TruthSource::Simulator)) => {
                 let yaw = self.truth.yaw_rad().unwrap_or(self.yaw_rad);
                 Some((ne[0], yaw, self.truth.speed_m_s()))
@@ -443,26 +444,26 @@ impl Node for SensorOnlyNode {
             MavMessage::LOCAL_POSITION_NED(p)
                 if self.autopilot == Some((sys, header.component_id)) =>
             {
-                self.streams.saw(now_s, LOCAL_POSITION_NED_ID);
-                self.truth.handle_local_position(now_s, p);
+                self.streams.saw(now, LOCAL_POSITION_NED_ID);
+                self.truth.handle_local_position(now, p);
                 self.north_m = Some((now_s, f64::from(p.x)));
                 self.speed_m_s = f64::from(p.vx.hypot(p.vy));
             }
             MavMessage::ATTITUDE(a) if self.autopilot == Some((sys, header.component_id)) => {
-                self.streams.saw(now_s, ATTITUDE_ID);
+                self.streams.saw(now, ATTITUDE_ID);
                 self.yaw_rad = f64::from(a.yaw);
             }
             // the simulator's truth comes from the autopilot's system (SIH: its display link)
             MavMessage::SIM_STATE(m) if self.autopilot.is_some_and(|(s, _)| s == sys) => {
                 if let Some(fix) = TrueFix::from_sim_state(m) {
-                    self.truth.handle_fix(now_s, &fix);
+                    self.truth.handle_fix(now, &fix);
                 }
             }
             MavMessage::HIL_STATE_QUATERNION(m)
                 if self.autopilot.is_some_and(|(s, _)| s == sys) =>
             {
                 if let Some(fix) = TrueFix::from_hil_state(m) {
-                    self.truth.handle_fix(now_s, &fix);
+                    self.truth.handle_fix(now, &fix);
                 }
             }
             _ => {}
@@ -475,7 +476,7 @@ impl Node for SensorOnlyNode {
 
     fn handle_timeout(&mut self, now: Instant) {
         if self.timer.fire(now) {
-            self.step(now.as_secs_f64());
+            self.step(now);
         }
     }
 
@@ -486,11 +487,12 @@ impl Node for SensorOnlyNode {
 
 impl SensorOnlyNode {
     /// One step: stream and truth requests, warnings, and the sensors' readings due.
-    fn step(&mut self, now_s: f64) {
+    fn step(&mut self, now: Instant) {
+        let now_s = now.as_secs_f64();
         if let Some((sys, _)) = self.autopilot {
             let id = self.own_id(sys);
             let outbox = &mut self.outbox;
-            self.streams.poll(now_s, |m| outbox.push((id, m)));
+            self.streams.poll(now, |m| outbox.push((id, m)));
             self.request_truth(now_s, id);
         } else if now_s >= self.next_warn_s {
             self.next_warn_s = now_s + NO_AUTOPILOT_REWARN_S;
@@ -501,11 +503,11 @@ impl SensorOnlyNode {
         }
         // without a position there is no wall distance; the requester warns when it does not come
         let Some((sys, _)) = self.autopilot else { return };
-        let Some((north, yaw_rad, speed_m_s)) = self.pose(now_s) else { return };
+        let Some((north, yaw_rad, speed_m_s)) = self.pose(now) else { return };
         let d = Self::distance_along_heading_m(self.wall_north_m, north, yaw_rad);
         for slot in &mut self.sensors {
             let mut msgs = Vec::new();
-            slot.poll(now_s, &|_| d, speed_m_s, &mut msgs);
+            slot.poll(now, &|_| d, speed_m_s, &mut msgs);
             // the vehicle's sysid, so QGroundControl shows the sensor (DESIGN.md)
             self.outbox.extend(msgs.into_iter().map(|m| ((sys, slot.component_id), m)));
         }

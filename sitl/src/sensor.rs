@@ -6,6 +6,8 @@ use propsonar_dialect::propsonar::{
 };
 use propsonar_dialect::{distance_sensor_from_estimate, DistanceSensorConfig};
 
+use propsonar_time::Instant;
+
 use super::rangefinder::{Rangefinder, MAX_RANGE_M, MOUNT_OFFSET_M, READING_PERIOD_S};
 
 /// One reading.
@@ -20,14 +22,16 @@ pub struct SensorReading {
 
 /// A wall sensor model driven by the simulated truth.
 pub trait WallSensor: std::fmt::Debug + Send {
-    /// Time between readings (s).
+    /// Time between readings (s). `f64`: a frame is samples / sample rate, not a whole number of
+    /// nanoseconds, and the sensor's frame clock must not drift from its sample clock.
     fn period_s(&self) -> f64;
-    /// The reading for the frame `[t0_s, t1_s]`, given the true array-to-wall distance at any time in
-    /// it and the vehicle's speed (for motion-dependent noise).
+    /// The reading for the frame `[t0, t1]`, given the true array-to-wall distance at any time in
+    /// it (`track` takes seconds since the epoch: the acoustic simulator's per-sample clock) and
+    /// the vehicle's speed (for motion-dependent noise).
     fn measure(
         &mut self,
-        t0_s: f64,
-        t1_s: f64,
+        t0: Instant,
+        t1: Instant,
         track: &dyn Fn(f64) -> f64,
         speed_m_s: f64,
     ) -> Option<SensorReading>;
@@ -58,11 +62,12 @@ impl WallSensor for RangefinderSensor {
 
     fn measure(
         &mut self,
-        t0_s: f64,
-        t1_s: f64,
+        t0: Instant,
+        t1: Instant,
         track: &dyn Fn(f64) -> f64,
         _speed: f64,
     ) -> Option<SensorReading> {
+        let (t0_s, t1_s) = (t0.as_secs_f64(), t1.as_secs_f64());
         // a time-of-flight reading integrates over its timing budget: take the middle.
         let d = track(0.5 * (t0_s + t1_s));
         self.inner.read(t1_s, d).map(|distance_m| SensorReading {

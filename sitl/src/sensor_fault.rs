@@ -6,6 +6,8 @@ use rand_chacha::ChaCha8Rng;
 
 use propsonar_dialect::propsonar::MavMessage;
 
+use propsonar_time::Instant;
+
 use super::sensor::{SensorReading, WallSensor};
 
 /// Outliers fall uniformly in this range (m): inside the controller's working range, so only
@@ -32,33 +34,33 @@ impl SensorFaultPlan {
 
 /// `inner` with [`SensorFaultPlan`]'s faults; the outliers come from `seed`.
 #[derive(Debug)]
-pub struct FaultySensor<S> {
-    pub inner: S,
+pub struct FaultySensor {
+    pub inner: Box<dyn WallSensor>,
     plan: SensorFaultPlan,
     rng: ChaCha8Rng,
 }
 
-impl<S: WallSensor> FaultySensor<S> {
-    pub fn new(inner: S, plan: SensorFaultPlan, seed: u64) -> Self {
+impl FaultySensor {
+    pub fn new(inner: Box<dyn WallSensor>, plan: SensorFaultPlan, seed: u64) -> Self {
         FaultySensor { inner, plan, rng: ChaCha8Rng::seed_from_u64(seed) }
     }
 }
 
-impl<S: WallSensor> WallSensor for FaultySensor<S> {
+impl WallSensor for FaultySensor {
     fn period_s(&self) -> f64 {
         self.inner.period_s()
     }
 
     fn measure(
         &mut self,
-        t0_s: f64,
-        t1_s: f64,
+        t0: Instant,
+        t1: Instant,
         track: &dyn Fn(f64) -> f64,
         speed_m_s: f64,
     ) -> Option<SensorReading> {
         // the sensor runs (and keeps its delay series) even while its output is stalled
-        let reading = self.inner.measure(t0_s, t1_s, track, speed_m_s)?;
-        if self.plan.stalled(t1_s) {
+        let reading = self.inner.measure(t0, t1, track, speed_m_s)?;
+        if self.plan.stalled(t1.as_secs_f64()) {
             return None;
         }
         if self.rng.gen::<f64>() < self.plan.outlier_probability {
@@ -80,41 +82,18 @@ impl<S: WallSensor> WallSensor for FaultySensor<S> {
     }
 }
 
-impl<S: WallSensor + ?Sized> WallSensor for Box<S> {
-    fn period_s(&self) -> f64 {
-        (**self).period_s()
-    }
-
-    fn measure(
-        &mut self,
-        t0_s: f64,
-        t1_s: f64,
-        track: &dyn Fn(f64) -> f64,
-        speed_m_s: f64,
-    ) -> Option<SensorReading> {
-        (**self).measure(t0_s, t1_s, track, speed_m_s)
-    }
-
-    fn message(&self, time_boot_ms: u32, reading: &SensorReading) -> MavMessage {
-        (**self).message(time_boot_ms, reading)
-    }
-
-    fn delay_series(&self) -> Option<Vec<f32>> {
-        (**self).delay_series()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::sensor::RangefinderSensor;
 
     fn readings(plan: SensorFaultPlan, seed: u64) -> Vec<Option<SensorReading>> {
-        let mut s = FaultySensor::new(RangefinderSensor::new(3), plan, seed);
+        let mut s = FaultySensor::new(Box::new(RangefinderSensor::new(3)), plan, seed);
         (0..200)
             .map(|i| {
                 let t = f64::from(i) * 0.05;
-                s.measure(t, t + 0.05, &|_| 0.5, 0.0)
+                let at = Instant::from_secs_f64;
+                s.measure(at(t), at(t + 0.05), &|_| 0.5, 0.0)
             })
             .collect()
     }

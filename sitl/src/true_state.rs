@@ -11,6 +11,7 @@
 use propsonar_dialect::propsonar::{
     HIL_STATE_QUATERNION_DATA, LOCAL_POSITION_NED_DATA, SIM_STATE_DATA,
 };
+use propsonar_time::Instant;
 
 /// WGS-84 equatorial radius (m): metres per radian of latitude near the surface, to well under the
 /// 0.1 % that matters over the few metres a wall-hold flight moves.
@@ -92,8 +93,9 @@ impl TrueState {
         Self::default()
     }
 
-    /// A true-state fix received at `now_s`.
-    pub fn handle_fix(&mut self, now_s: f64, fix: &TrueFix) {
+    /// A true-state fix received at `now`.
+    pub fn handle_fix(&mut self, now: Instant, fix: &TrueFix) {
+        let now_s = now.as_secs_f64();
         let reference = *self.reference.get_or_insert((fix.lat_deg_e7, fix.lon_deg_e7));
         let measured = fix_to_ne_m(reference, fix.lat_deg_e7, fix.lon_deg_e7);
         let next = match self.filtered {
@@ -117,9 +119,9 @@ impl TrueState {
         self.try_align();
     }
 
-    /// The autopilot's LOCAL_POSITION_NED received at `now_s`.
-    pub fn handle_local_position(&mut self, now_s: f64, m: &LOCAL_POSITION_NED_DATA) {
-        self.last_local = Some((now_s, [f64::from(m.x), f64::from(m.y)]));
+    /// The autopilot's LOCAL_POSITION_NED received at `now`.
+    pub fn handle_local_position(&mut self, now: Instant, m: &LOCAL_POSITION_NED_DATA) {
+        self.last_local = Some((now.as_secs_f64(), [f64::from(m.x), f64::from(m.y)]));
         if self.filtered.is_none() {
             self.velocity_ne_m_s = [f64::from(m.vx), f64::from(m.vy)];
         }
@@ -135,9 +137,10 @@ impl TrueState {
         }
     }
 
-    /// The best position in the autopilot's local frame at `now_s` (north, east in metres), and
+    /// The best position in the autopilot's local frame at `now` (north, east in metres), and
     /// where it comes from; None before anything usable arrived.
-    pub fn position_ne_m(&self, now_s: f64) -> Option<([f64; 2], TruthSource)> {
+    pub fn position_ne_m(&self, now: Instant) -> Option<([f64; 2], TruthSource)> {
+        let now_s = now.as_secs_f64();
         match (self.filtered, self.local_offset_ne_m) {
             (Some((t, ne)), Some(offset)) => {
                 let dt = (now_s - t).clamp(0.0, MAX_GAP_S);
@@ -201,15 +204,15 @@ mod tests {
     #[test]
     fn quantised_fixes_and_true_velocity_give_millimetres() {
         let mut s = TrueState::new();
-        s.handle_local_position(0.0, &local(5.0));
+        s.handle_local_position(Instant::from_secs_f64(0.0), &local(5.0));
         let v = 0.013; // m/s: crosses a 1.1 cm quantisation step every ~0.85 s
         let mut worst_m: f64 = 0.0;
         for i in 0..=1000 {
             let t = i as f64 * 0.02; // 50 Hz, 20 s
             let truth = v * t;
-            s.handle_fix(t, &fix_at(truth, v));
+            s.handle_fix(Instant::from_secs_f64(t), &fix_at(truth, v));
             if t > 5.0 {
-                let (p, src) = s.position_ne_m(t).expect("position");
+                let (p, src) = s.position_ne_m(Instant::from_secs_f64(t)).expect("position");
                 assert_eq!(src, TruthSource::Simulator);
                 worst_m = worst_m.max((p[0] - (5.0 + truth)).abs());
             }
@@ -222,11 +225,11 @@ mod tests {
     #[test]
     fn at_rest_the_position_is_the_fix() {
         let mut s = TrueState::new();
-        s.handle_local_position(0.0, &local(0.0));
+        s.handle_local_position(Instant::from_secs_f64(0.0), &local(0.0));
         for i in 0..500 {
-            s.handle_fix(i as f64 * 0.02, &fix_at(0.3, 0.0));
+            s.handle_fix(Instant::from_secs_f64(i as f64 * 0.02), &fix_at(0.3, 0.0));
         }
-        let (p, _) = s.position_ne_m(10.0).expect("position");
+        let (p, _) = s.position_ne_m(Instant::from_secs_f64(10.0)).expect("position");
         assert!(p[0].abs() < 1e-6, "{p:?}");
     }
 
@@ -234,9 +237,9 @@ mod tests {
     #[test]
     fn falls_back_to_the_estimate_and_says_so() {
         let mut s = TrueState::new();
-        assert!(s.position_ne_m(0.0).is_none());
-        s.handle_local_position(0.0, &local(1.25));
-        let (p, src) = s.position_ne_m(0.0).expect("position");
+        assert!(s.position_ne_m(Instant::from_secs_f64(0.0)).is_none());
+        s.handle_local_position(Instant::from_secs_f64(0.0), &local(1.25));
+        let (p, src) = s.position_ne_m(Instant::from_secs_f64(0.0)).expect("position");
         assert_eq!(src, TruthSource::Estimate);
         assert!((p[0] - 1.25).abs() < 1e-6);
     }
@@ -246,10 +249,10 @@ mod tests {
     #[test]
     fn a_gap_restarts_at_the_next_fix() {
         let mut s = TrueState::new();
-        s.handle_local_position(0.0, &local(0.0));
-        s.handle_fix(0.0, &fix_at(0.0, 1.0));
-        s.handle_fix(3.0, &fix_at(0.5, 0.0));
-        let (p, _) = s.position_ne_m(3.0).expect("position");
+        s.handle_local_position(Instant::from_secs_f64(0.0), &local(0.0));
+        s.handle_fix(Instant::from_secs_f64(0.0), &fix_at(0.0, 1.0));
+        s.handle_fix(Instant::from_secs_f64(3.0), &fix_at(0.5, 0.0));
+        let (p, _) = s.position_ne_m(Instant::from_secs_f64(3.0)).expect("position");
         assert!((p[0] - 0.5).abs() < 0.006, "{p:?}");
     }
 

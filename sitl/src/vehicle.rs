@@ -3,6 +3,7 @@
 //! the wall (like the arm's moment in the paper), turbulence, and a drifting EKF position estimate
 //! (position targets are flown in the EKF's frame, as on a real autopilot).
 
+use propsonar_time::Duration;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
@@ -151,8 +152,9 @@ impl Vehicle {
         (p, v)
     }
 
-    /// Advances the dynamics by `dt_s`.
-    pub fn step(&mut self, dt_s: f64) {
+    /// Advances the dynamics by `dt`.
+    pub fn step(&mut self, dt: Duration) {
+        let dt_s = dt.as_secs_f64();
         let p = self.params;
         let mut v_cmd = match self.guidance {
             Guidance::Position { target_ned_m } => {
@@ -208,7 +210,7 @@ mod tests {
         let mut v = Vehicle::new(params, [0.0, 0.0, -1.0], 0.0, 1);
         v.set_guidance(Guidance::Position { target_ned_m: [0.1, 0.0, -1.0] });
         for _ in 0..20_000 {
-            v.step(1e-3);
+            v.step(Duration::from_millis(1));
         }
         let offset =
             params.push_accel_m_s2 * params.velocity_time_constant_s / params.position_gain_per_s;
@@ -224,7 +226,7 @@ mod tests {
         let mut t10 = None;
         let mut t90 = None;
         for i in 0..10_000 {
-            v.step(1e-3);
+            v.step(Duration::from_millis(1));
             let n = v.position_ned_m()[0];
             let t = f64::from(i) * 1e-3;
             if n >= 0.008 && t10.is_none() {
