@@ -363,11 +363,7 @@ pub fn run_world_with(
     let first = usize::from(impostor.is_some());
     let (ap, sens, comp) = (first, first + 1, first + 2 + forgers.len());
     let mut driver = VirtualDriver::new();
-    let link_fault = || {
-        config.faults.link_drops.iter().fold(LinkFault::new(config.seed), |f, &(a, d)| {
-            f.with_drop(Instant::from_secs_f64(a), propsonar_time::duration_from_secs_f64(d))
-        })
-    };
+    let link_fault = || LinkFault::new(config.seed).with_drops_s(&config.faults.link_drops);
     driver.connect_faulty(ap, comp, link_fault());
     driver.connect_faulty(comp, ap, link_fault());
     driver.connect(sens, comp);

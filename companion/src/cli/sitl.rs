@@ -8,11 +8,13 @@ use propsonar_dsp::Method;
 
 use super::{parse_links, CliError};
 use propsonar_autopilot::modes::Flavour;
+use propsonar_router::node::fault::{FaultyNode, LinkFault};
 use propsonar_router::node::{drive, Node};
 use propsonar_sitl::acoustic_sensor::{AcousticNoise, AcousticSensor};
 use propsonar_sitl::mock_autopilot::MockAutopilot;
 use propsonar_sitl::nodes::{SensorOnlyNode, SensorSlot, SitlNode};
 use propsonar_sitl::sensor::{RangefinderSensor, WallSensor};
+use propsonar_sitl::sensor_fault::{FaultySensor, SensorFaultPlan};
 use propsonar_sitl::vehicle::{Vehicle, VehicleParams};
 use propsonar_sitl::world::{ACOUSTIC_COMPONENT_ID, RANGEFINDER_COMPONENT_ID};
 
@@ -67,13 +69,96 @@ pub struct Args {
     /// Stop after this many seconds (default: run until Ctrl-C).
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Lose all traffic (both ways) from START for LEN seconds after start. Repeatable.
+    #[arg(long = "drop-window", value_name = "START:LEN", allow_hyphen_values = true)]
+    pub drop_windows: Vec<String>,
+    /// Lose each message (both ways) with probability P (0..=1).
+    #[arg(long = "loss", value_name = "P", allow_hyphen_values = true)]
+    pub loss: Option<f64>,
+    /// The sensors send nothing from START for LEN seconds after start. Repeatable.
+    #[arg(long = "sensor-stall", value_name = "START:LEN", allow_hyphen_values = true)]
+    pub sensor_stalls: Vec<String>,
+    /// Replace each sensor reading by a confident, wrong one with probability P (0..=1).
+    #[arg(long = "outliers", value_name = "P", allow_hyphen_values = true)]
+    pub outliers: Option<f64>,
+    /// Seed of the injected faults (default: --seed).
+    #[arg(long)]
+    pub fault_seed: Option<u64>,
 }
 
-fn sensors(args: &Args) -> Result<Vec<SensorSlot>, CliError> {
+/// The faults asked for on the command line, validated.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Faults {
+    /// Link drop windows `(start_s, length_s)` and the loss probability.
+    pub drops_s: Vec<(f64, f64)>,
+    pub loss: f64,
+    pub sensor: SensorFaultPlan,
+    pub seed: u64,
+}
+
+impl Faults {
+    /// Parses and checks the fault flags; the error names the flag (exit 2).
+    pub fn from_args(args: &Args) -> Result<Self, CliError> {
+        let windows = |flag: &str, values: &[String]| -> Result<Vec<(f64, f64)>, CliError> {
+            values.iter().map(|v| parse_window(flag, v)).collect()
+        };
+        Ok(Faults {
+            drops_s: windows("--drop-window", &args.drop_windows)?,
+            loss: parse_probability("--loss", args.loss)?,
+            sensor: SensorFaultPlan {
+                stalls_s: windows("--sensor-stall", &args.sensor_stalls)?,
+                outlier_probability: parse_probability("--outliers", args.outliers)?,
+            },
+            seed: args.fault_seed.unwrap_or(args.seed),
+        })
+    }
+
+    fn link(&self) -> Option<LinkFault> {
+        if self.drops_s.is_empty() && self.loss == 0.0 {
+            return None;
+        }
+        Some(LinkFault::new(self.seed).with_drops_s(&self.drops_s).with_loss(self.loss))
+    }
+
+    fn wrap_sensor(&self, sensor: Box<dyn WallSensor>, k: u64) -> Box<dyn WallSensor> {
+        if self.sensor == SensorFaultPlan::default() {
+            return sensor;
+        }
+        Box::new(FaultySensor::new(sensor, self.sensor.clone(), self.seed ^ k))
+    }
+}
+
+/// `START:LEN` in seconds: START >= 0, LEN > 0, both within `--duration`'s limit.
+fn parse_window(flag: &str, value: &str) -> Result<(f64, f64), CliError> {
+    let bad = || {
+        CliError::input(format!(
+            "{flag} {value:?}: expected START:LEN in seconds, START >= 0 and 0 < LEN, both <= {MAX_DURATION_S}"
+        ))
+    };
+    let (a, d) = value.split_once(':').ok_or_else(bad)?;
+    let (a, d): (f64, f64) =
+        (a.trim().parse().map_err(|_| bad())?, d.trim().parse().map_err(|_| bad())?);
+    let ok = (0.0..=MAX_DURATION_S).contains(&a) && d > 0.0 && d <= MAX_DURATION_S;
+    ok.then_some((a, d)).ok_or_else(bad)
+}
+
+/// A probability flag: 0 when absent, else in 0..=1.
+fn parse_probability(flag: &str, value: Option<f64>) -> Result<f64, CliError> {
+    match value {
+        None => Ok(0.0),
+        Some(p) if (0.0..=1.0).contains(&p) => Ok(p),
+        Some(p) => Err(CliError::input(format!("{flag} {p}: must be a probability in [0, 1]"))),
+    }
+}
+
+fn sensors(args: &Args, faults: &Faults) -> Result<Vec<SensorSlot>, CliError> {
     let mut out = Vec::new();
     if args.rangefinder {
         out.push(SensorSlot::new(
-            Box::new(RangefinderSensor::new(args.seed ^ 0x0a5e_7000)),
+            faults.wrap_sensor(
+                Box::new(RangefinderSensor::new(args.seed ^ 0x0a5e_7000)),
+                u64::from(RANGEFINDER_COMPONENT_ID),
+            ),
             RANGEFINDER_COMPONENT_ID,
         ));
     }
@@ -87,12 +172,21 @@ fn sensors(args: &Args) -> Result<Vec<SensorSlot>, CliError> {
             AcousticSensor::new(m, &AcousticNoise::default(), args.seed)
                 .map_err(|e| CliError::Runtime(e.into()))?,
         );
+        let sensor = faults.wrap_sensor(sensor, u64::from(ACOUSTIC_COMPONENT_ID));
         out.push(SensorSlot::new(sensor, ACOUSTIC_COMPONENT_ID));
     }
     Ok(out)
 }
 
-pub fn run(args: Args) -> Result<(), CliError> {
+/// The node `propsonar sitl` runs, with its faults (what [`run`] drives in real time; a test can
+/// drive it on virtual time).
+pub fn node(args: &Args) -> Result<Box<dyn Node>, CliError> {
+    let faults = check(args)?;
+    build(args, &faults)
+}
+
+/// Checks the flags (exit 2 with a one-line error) and returns the faults asked for.
+fn check(args: &Args) -> Result<Faults, CliError> {
     if !(args.wall_north.is_finite() && args.wall_north.abs() <= MAX_WALL_NORTH_M) {
         return Err(CliError::input(format!(
             "--wall-north {} must be within +-{MAX_WALL_NORTH_M} m",
@@ -110,10 +204,22 @@ pub fn run(args: Args) -> Result<(), CliError> {
             "--duration must be in (0, {MAX_DURATION_S}] s (30 days)"
         )));
     }
-    let specs = parse_links(&args.links)?;
-    let slots = sensors(&args)?;
-    let mut component: Box<dyn Node> = if args.sensor_only {
-        Box::new(SensorOnlyNode::new(slots, args.wall_north).following(args.sysid))
+    Faults::from_args(args)
+}
+
+/// `node` behind the link faults, if any.
+fn with_link_fault<N: Node + 'static>(node: N, fault: Option<LinkFault>) -> Box<dyn Node> {
+    match fault {
+        Some(fault) => Box::new(FaultyNode::new(node, fault)),
+        None => Box::new(node),
+    }
+}
+
+fn build(args: &Args, faults: &Faults) -> Result<Box<dyn Node>, CliError> {
+    let slots = sensors(args, faults)?;
+    Ok(if args.sensor_only {
+        let node = SensorOnlyNode::new(slots, args.wall_north).following(args.sysid);
+        with_link_fault(node, faults.link())
     } else {
         let north = args.wall_north - args.start_distance;
         let vehicle = Vehicle::new(
@@ -122,13 +228,20 @@ pub fn run(args: Args) -> Result<(), CliError> {
             0.0,
             args.seed ^ 0x5eed_0001,
         );
-        Box::new(SitlNode::new(
+        let node = SitlNode::new(
             MockAutopilot::new(args.autopilot, args.sysid, vehicle),
             slots,
             args.wall_north,
             args.sysid,
-        ))
-    };
+        );
+        with_link_fault(node, faults.link())
+    })
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    let faults = check(&args)?;
+    let specs = parse_links(&args.links)?;
+    let mut component = build(&args, &faults)?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()

@@ -37,6 +37,17 @@ impl LinkFault {
         self
     }
 
+    /// Loses everything in each window `(start_s, length_s)` (seconds after the epoch, as a
+    /// user writes them).
+    pub fn with_drops_s(self, windows_s: &[(f64, f64)]) -> Self {
+        windows_s.iter().fold(self, |f, &(start_s, length_s)| {
+            f.with_drop(
+                Instant::from_secs_f64(start_s),
+                propsonar_time::duration_from_secs_f64(length_s),
+            )
+        })
+    }
+
     /// Loses each message outside the windows with `probability` (clamped to 0..=1; NaN is 0).
     pub fn with_loss(mut self, probability: f64) -> Self {
         self.loss_probability =
