@@ -15,7 +15,9 @@ use super::world::{ACOUSTIC_COMPONENT_ID, RANGEFINDER_COMPONENT_ID};
 use propsonar_autopilot::modes::Flavour;
 use propsonar_autopilot::session::STREAM_RATE_HZ;
 use propsonar_autopilot::streams::{StreamRequester, ATTITUDE_ID, LOCAL_POSITION_NED_ID};
-use propsonar_router::node::{Duration, Instant, Node, Outbox, Periodic, Sender};
+use propsonar_router::node::{
+    Duration, Instant, Node, OnPeriod, Outbox, Periodic, PeriodicNode, Sender,
+};
 
 /// The simulation step (5 ms): the mock autopilot's message timing and the sensors' sampling run
 /// on it (physics steps finer inside the autopilot); sensor frames (33-46 ms) and streams (50 ms)
@@ -186,11 +188,9 @@ pub struct SitlNode {
     pub wall_north_m: f64,
     pub disturbances: Disturbances,
     truth: WallTruth,
-    timer: Periodic,
     taken_over: bool,
     min_true_m: f64,
     min_commanded_true_m: f64,
-    outbox: Outbox,
     system_id: u8,
 }
 
@@ -208,14 +208,17 @@ impl SitlNode {
             wall_north_m,
             disturbances: Disturbances::default(),
             truth,
-            // the first step is one step in: physics starts at the epoch
-            timer: Periodic::new(Instant::ZERO + SIM_STEP, SIM_STEP),
             taken_over: false,
             min_true_m: f64::INFINITY,
             min_commanded_true_m: f64::INFINITY,
-            outbox: Outbox::default(),
             system_id,
         }
+    }
+
+    /// The node a driver runs: stepped every [`SIM_STEP`], the first step one step in (physics
+    /// starts at the epoch).
+    pub fn into_node(self) -> PeriodicNode<SitlNode> {
+        PeriodicNode::new(self, Periodic::new(Instant::ZERO + SIM_STEP, SIM_STEP))
     }
 
     pub fn with_disturbances(mut self, disturbances: Disturbances) -> Self {
@@ -239,7 +242,7 @@ impl SitlNode {
     }
 
     /// One simulation step: physics and streams, the world's disturbances, the truth, sensors.
-    fn step(&mut self, now: Instant) {
+    fn step(&mut self, now: Instant, outbox: &mut Outbox) {
         let now_s = now.as_secs_f64();
         let ap = &mut self.autopilot;
         ap.advance(now);
@@ -259,32 +262,22 @@ impl SitlNode {
         }
         self.truth.publish(now_s, d, ap.vehicle().speed_m_s(), ap.in_companion_mode());
         while let Some(m) = self.autopilot.poll_transmit() {
-            self.outbox.push((self.system_id, 1), m);
+            outbox.push((self.system_id, 1), m);
         }
         self.sensors.sample(now);
         while let Some(out) = self.sensors.poll_transmit() {
-            self.outbox.push(out.0, out.1);
+            outbox.push(out.0, out.1);
         }
     }
 }
 
-impl Node for SitlNode {
+impl OnPeriod for SitlNode {
     fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
         self.autopilot.handle_message(now, header, message);
     }
 
-    fn poll_transmit(&mut self) -> Option<(Sender, MavMessage)> {
-        self.outbox.pop()
-    }
-
-    fn poll_timeout(&self) -> Option<Instant> {
-        Some(self.timer.next())
-    }
-
-    fn handle_timeout(&mut self, now: Instant) {
-        if self.timer.fire(now) {
-            self.step(now);
-        }
+    fn on_period(&mut self, now: Instant, outbox: &mut Outbox) {
+        self.step(now, outbox);
     }
 }
 

@@ -6,7 +6,9 @@
 
 use propsonar_dialect::MavHeader;
 use propsonar_router::node::fault::LinkFault;
-use propsonar_router::node::{Duration, Instant, Node, Outbox, Periodic, Sender, VirtualDriver};
+use propsonar_router::node::{
+    Duration, Instant, Node, OnPeriod, Outbox, Periodic, PeriodicNode, Sender, VirtualDriver,
+};
 
 use super::mock_autopilot::{MockAutopilot, SetpointCounters, StreamPolicy};
 use super::nodes::{on_step_grid, Disturbances, SensorBank, SensorSlot, SitlNode, SIM_STEP};
@@ -203,26 +205,11 @@ impl Node for ForgerNode {
 
 /// Another vehicle's autopilot: HEARTBEATs from the epoch (before ours) at 1 Hz.
 #[derive(Debug)]
-struct ImpostorNode {
-    timer: Periodic,
-    outbox: Outbox,
-}
+struct Impostor;
 
-impl Node for ImpostorNode {
-    fn handle_message(&mut self, _now: Instant, _header: &MavHeader, _message: &MavMessage) {}
-
-    fn poll_transmit(&mut self) -> Option<(Sender, MavMessage)> {
-        self.outbox.pop()
-    }
-
-    fn poll_timeout(&self) -> Option<Instant> {
-        Some(self.timer.next())
-    }
-
-    fn handle_timeout(&mut self, now: Instant) {
-        if self.timer.fire(now) {
-            self.outbox.push((IMPOSTOR_SYSTEM_ID, 1), impostor_heartbeat());
-        }
+impl OnPeriod for Impostor {
+    fn on_period(&mut self, _now: Instant, outbox: &mut Outbox) {
+        outbox.push((IMPOSTOR_SYSTEM_ID, 1), impostor_heartbeat());
     }
 }
 
@@ -299,7 +286,8 @@ pub fn run_world_with(
         pilot_takeover_s: config.faults.pilot_takeover_s,
     };
     let mut sitl = SitlNode::new(autopilot, Vec::new(), config.wall_north_m, SYSTEM_ID)
-        .with_disturbances(disturbances);
+        .with_disturbances(disturbances)
+        .into_node();
     let truth = sitl.truth();
     let session = SessionConfig { system_id: SYSTEM_ID, ..SessionConfig::default() };
     let mut core = CompanionCore::new(
@@ -344,10 +332,9 @@ pub fn run_world_with(
         );
     }
     let mut sensors = SensorBank::new(slots, truth.clone(), SYSTEM_ID);
-    let mut impostor = extra.impostor_autopilot.then(|| ImpostorNode {
-        timer: Periodic::new(Instant::ZERO, IMPOSTOR_PERIOD),
-        outbox: Outbox::default(),
-    });
+    let mut impostor = extra
+        .impostor_autopilot
+        .then(|| PeriodicNode::new(Impostor, Periodic::new(Instant::ZERO, IMPOSTOR_PERIOD)));
     let mut forgers: Vec<ForgerNode> = extra
         .forgers
         .iter()

@@ -233,7 +233,8 @@ fn build(args: &Args, faults: &Faults) -> Result<Box<dyn Node>, CliError> {
             slots,
             args.wall_north,
             args.sysid,
-        );
+        )
+        .into_node();
         with_link_fault(node, faults.link())
     })
 }

@@ -115,5 +115,65 @@ impl Outbox {
     }
 }
 
+/// What a node does on each period of its one [`Periodic`] timer; [`PeriodicNode`] turns it into a
+/// [`Node`] (the timer, the outbox and the three `Node` methods around them are the same for all).
+pub trait OnPeriod {
+    /// A message routed to the node (ignored by default).
+    fn handle_message(&mut self, _now: Instant, _header: &MavHeader, _message: &MavMessage) {}
+    /// The timer fired at `now`: queue what to send.
+    fn on_period(&mut self, now: Instant, outbox: &mut Outbox);
+}
+
+/// An [`OnPeriod`] behaviour with its timer and outbox: a [`Node`]. Derefs to the behaviour, so
+/// its state stays readable (and writable) through the node.
+#[derive(Debug)]
+pub struct PeriodicNode<T> {
+    inner: T,
+    timer: Periodic,
+    outbox: Outbox,
+}
+
+impl<T> PeriodicNode<T> {
+    /// `inner`, called on every period of `timer`.
+    pub fn new(inner: T, timer: Periodic) -> Self {
+        PeriodicNode { inner, timer, outbox: Outbox::default() }
+    }
+
+    /// The behaviour, unwrapped.
+    pub fn into_inner(self) -> T {
+        self.inner
+    }
+}
+
+impl<T> std::ops::Deref for PeriodicNode<T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        &self.inner
+    }
+}
+
+impl<T> std::ops::DerefMut for PeriodicNode<T> {
+    fn deref_mut(&mut self) -> &mut T {
+        &mut self.inner
+    }
+}
+
+impl<T: OnPeriod> Node for PeriodicNode<T> {
+    fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
+        self.inner.handle_message(now, header, message);
+    }
+    fn poll_transmit(&mut self) -> Option<(Sender, MavMessage)> {
+        self.outbox.pop()
+    }
+    fn poll_timeout(&self) -> Option<Instant> {
+        Some(self.timer.next())
+    }
+    fn handle_timeout(&mut self, now: Instant) {
+        if self.timer.fire(now) {
+            self.inner.on_period(now, &mut self.outbox);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests;

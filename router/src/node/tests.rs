@@ -15,49 +15,33 @@ fn heartbeat(custom_mode: u32) -> MavMessage {
     })
 }
 
-/// Sends a numbered HEARTBEAT every `period` and records what it hears.
+/// Sends a numbered HEARTBEAT every period and records what it hears.
 #[derive(Debug)]
 struct Beacon {
     id: Sender,
-    timer: Periodic,
     sent: u32,
-    outbox: Outbox,
     heard: Vec<(Instant, Sender, u8, u32)>,
     fired: Vec<Instant>,
 }
 
 impl Beacon {
-    fn new(id: Sender, first: Instant, period: Duration) -> Self {
-        Beacon {
-            id,
-            timer: Periodic::new(first, period),
-            sent: 0,
-            outbox: Outbox::default(),
-            heard: Vec::new(),
-            fired: Vec::new(),
-        }
+    fn new(id: Sender, first: Instant, period: Duration) -> PeriodicNode<Beacon> {
+        let beacon = Beacon { id, sent: 0, heard: Vec::new(), fired: Vec::new() };
+        PeriodicNode::new(beacon, Periodic::new(first, period))
     }
 }
 
-impl Node for Beacon {
+impl OnPeriod for Beacon {
     fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
         if let MavMessage::HEARTBEAT(hb) = message {
             let from = (u8::try_from(header.system_id).unwrap_or(0), header.component_id);
             self.heard.push((now, from, header.sequence, hb.custom_mode));
         }
     }
-    fn poll_transmit(&mut self) -> Option<(Sender, MavMessage)> {
-        self.outbox.pop()
-    }
-    fn poll_timeout(&self) -> Option<Instant> {
-        Some(self.timer.next())
-    }
-    fn handle_timeout(&mut self, now: Instant) {
-        if self.timer.fire(now) {
-            self.fired.push(now);
-            self.outbox.push(self.id, heartbeat(self.sent));
-            self.sent += 1;
-        }
+    fn on_period(&mut self, now: Instant, outbox: &mut Outbox) {
+        self.fired.push(now);
+        outbox.push(self.id, heartbeat(self.sent));
+        self.sent += 1;
     }
 }
 

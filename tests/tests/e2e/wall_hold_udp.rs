@@ -78,7 +78,8 @@ async fn fly(flavour: Flavour) -> (CompanionCore, SitlNode) {
         ],
         WALL_NORTH_M,
         1,
-    );
+    )
+    .into_node();
     let mut core = CompanionCore::new(
         mission,
         ControllerConfig::default(),
@@ -106,7 +107,7 @@ async fn fly(flavour: Flavour) -> (CompanionCore, SitlNode) {
     }
     companion_router.shutdown().await;
     sitl_router.shutdown().await;
-    (core, node)
+    (core, node.into_inner())
 }
 
 fn check(flavour: Flavour, core: &CompanionCore, node: &SitlNode) {
