@@ -743,19 +743,21 @@ pub fn setpoint_message(
             m.type_mask = ignore_position() | ignore_accel() | no_yaw;
             m.vx = forward_m_s as f32;
         }
-        (Flavour::Px4, SetpointKind::Position { target_ned_m, .. }) => {
+        (Flavour::Px4, kind) => {
+            // LOCAL_NED with the heading held (PX4 offboard takes yaw, ignores the yaw rate)
             m.coordinate_frame = MavFrame::MAV_FRAME_LOCAL_NED;
-            m.type_mask =
-                ignore_velocity() | ignore_accel() | Mask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
-            [m.x, m.y, m.z] = target_ned_m.map(|v| v as f32);
             m.yaw = setpoint.yaw_rad as f32;
-        }
-        (Flavour::Px4, SetpointKind::Velocity { velocity_ned_m_s, .. }) => {
-            m.coordinate_frame = MavFrame::MAV_FRAME_LOCAL_NED;
-            m.type_mask =
-                ignore_position() | ignore_accel() | Mask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
-            [m.vx, m.vy, m.vz] = velocity_ned_m_s.map(|v| v as f32);
-            m.yaw = setpoint.yaw_rad as f32;
+            let ignored = match kind {
+                SetpointKind::Position { target_ned_m, .. } => {
+                    [m.x, m.y, m.z] = target_ned_m.map(|v| v as f32);
+                    ignore_velocity()
+                }
+                SetpointKind::Velocity { velocity_ned_m_s, .. } => {
+                    [m.vx, m.vy, m.vz] = velocity_ned_m_s.map(|v| v as f32);
+                    ignore_position()
+                }
+            };
+            m.type_mask = ignored | ignore_accel() | Mask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
         }
     }
     m

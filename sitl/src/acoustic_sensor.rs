@@ -8,9 +8,8 @@ use propsonar_dialect::{distance_sensor_from_estimate, DistanceSensorConfig};
 use propsonar_dsp::{Estimator, EstimatorConfig, Extraction, Geometry, Method, RustFft};
 use propsonar_sim::scene::{ActuatorNoise, NoiseColor, PropellerSound, Reflection};
 use propsonar_sim::{Scene, SignalModel, Simulator};
-use propsonar_time::Instant;
 
-use super::sensor::{SensorReading, WallSensor};
+use super::sensor::{SensorFrame, SensorReading, WallSensor};
 
 /// Noise of the simulated room and vehicle.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -125,16 +124,10 @@ impl WallSensor for AcousticSensor {
         self.period_s
     }
 
-    fn measure(
-        &mut self,
-        _t0: Instant,
-        _t1: Instant,
-        track: &dyn Fn(f64) -> f64,
-        _speed: f64,
-    ) -> Option<SensorReading> {
+    fn measure(&mut self, frame: &SensorFrame<'_>) -> Option<SensorReading> {
         // The simulator runs on its own sample clock from t = 0, like the world's.
         let mut out = [&mut self.front[..], &mut self.rear[..]];
-        if let Err(e) = self.sim.render_block(&mut out, track) {
+        if let Err(e) = self.sim.render_block(&mut out, frame.track) {
             tracing::warn!("acoustic sensor: render failed: {e}");
             return None;
         }

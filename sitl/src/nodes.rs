@@ -7,7 +7,7 @@ use propsonar_dialect::MavHeader;
 use propsonar_dialect::MessageData;
 
 use super::mock_autopilot::MockAutopilot;
-use super::sensor::WallSensor;
+use super::sensor::{SensorFrame, WallSensor};
 use super::true_state::{TrueFix, TrueState, TruthSource};
 use super::vehicle::Guidance;
 use super::wall_truth::WallTruth;
@@ -94,7 +94,9 @@ impl SensorSlot {
             }
             let Some(d_now) = distance(now_s) else { continue };
             let track = |t: f64| distance(t).unwrap_or(d_now);
-            let reading = self.sensor.measure(Instant::from_secs_f64(t0), now, &track, speed_m_s);
+            let frame =
+                SensorFrame { t0: Instant::from_secs_f64(t0), t1: now, track: &track, speed_m_s };
+            let reading = self.sensor.measure(&frame);
             if self.keep_delay_bins > 0 {
                 if let Some(mut series) = self.sensor.delay_series() {
                     series.truncate(self.keep_delay_bins);

@@ -20,21 +20,34 @@ pub struct SensorReading {
     pub detected: bool,
 }
 
+/// What a sensor measures over one of its frames `[t0, t1]`: the true array-to-wall distance at
+/// any time in it (`track` takes seconds since the epoch: the acoustic simulator's per-sample
+/// clock) and the vehicle's speed (for motion-dependent noise).
+#[derive(Clone, Copy)]
+pub struct SensorFrame<'a> {
+    pub t0: Instant,
+    pub t1: Instant,
+    pub track: &'a dyn Fn(f64) -> f64,
+    pub speed_m_s: f64,
+}
+
+impl std::fmt::Debug for SensorFrame<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SensorFrame")
+            .field("t0", &self.t0)
+            .field("t1", &self.t1)
+            .field("speed_m_s", &self.speed_m_s)
+            .finish_non_exhaustive()
+    }
+}
+
 /// A wall sensor model driven by the simulated truth.
 pub trait WallSensor: std::fmt::Debug + Send {
     /// Time between readings (s). `f64`: a frame is samples / sample rate, not a whole number of
     /// nanoseconds, and the sensor's frame clock must not drift from its sample clock.
     fn period_s(&self) -> f64;
-    /// The reading for the frame `[t0, t1]`, given the true array-to-wall distance at any time in
-    /// it (`track` takes seconds since the epoch: the acoustic simulator's per-sample clock) and
-    /// the vehicle's speed (for motion-dependent noise).
-    fn measure(
-        &mut self,
-        t0: Instant,
-        t1: Instant,
-        track: &dyn Fn(f64) -> f64,
-        speed_m_s: f64,
-    ) -> Option<SensorReading>;
+    /// The reading for `frame`.
+    fn measure(&mut self, frame: &SensorFrame<'_>) -> Option<SensorReading>;
     /// The reading as DISTANCE_SENSOR.
     fn message(&self, time_boot_ms: u32, reading: &SensorReading) -> MavMessage;
     /// The latest delay series (acoustic only), for the report's heatmap.
@@ -60,16 +73,10 @@ impl WallSensor for RangefinderSensor {
         READING_PERIOD_S
     }
 
-    fn measure(
-        &mut self,
-        t0: Instant,
-        t1: Instant,
-        track: &dyn Fn(f64) -> f64,
-        _speed: f64,
-    ) -> Option<SensorReading> {
-        let (t0_s, t1_s) = (t0.as_secs_f64(), t1.as_secs_f64());
+    fn measure(&mut self, frame: &SensorFrame<'_>) -> Option<SensorReading> {
+        let (t0_s, t1_s) = (frame.t0.as_secs_f64(), frame.t1.as_secs_f64());
         // a time-of-flight reading integrates over its timing budget: take the middle.
-        let d = track(0.5 * (t0_s + t1_s));
+        let d = (frame.track)(0.5 * (t0_s + t1_s));
         self.inner.read(t1_s, d).map(|distance_m| SensorReading {
             distance_m,
             quality: 100,

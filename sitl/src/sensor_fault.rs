@@ -6,9 +6,7 @@ use rand_chacha::ChaCha8Rng;
 
 use propsonar_dialect::propsonar::MavMessage;
 
-use propsonar_time::Instant;
-
-use super::sensor::{SensorReading, WallSensor};
+use super::sensor::{SensorFrame, SensorReading, WallSensor};
 
 /// Outliers fall uniformly in this range (m): inside the controller's working range, so only
 /// the plausibility and rate checks can catch them.
@@ -51,16 +49,10 @@ impl WallSensor for FaultySensor {
         self.inner.period_s()
     }
 
-    fn measure(
-        &mut self,
-        t0: Instant,
-        t1: Instant,
-        track: &dyn Fn(f64) -> f64,
-        speed_m_s: f64,
-    ) -> Option<SensorReading> {
+    fn measure(&mut self, frame: &SensorFrame<'_>) -> Option<SensorReading> {
         // the sensor runs (and keeps its delay series) even while its output is stalled
-        let reading = self.inner.measure(t0, t1, track, speed_m_s)?;
-        if self.plan.stalled(t1.as_secs_f64()) {
+        let reading = self.inner.measure(frame)?;
+        if self.plan.stalled(frame.t1.as_secs_f64()) {
             return None;
         }
         if self.rng.gen::<f64>() < self.plan.outlier_probability {
@@ -86,6 +78,7 @@ impl WallSensor for FaultySensor {
 mod tests {
     use super::*;
     use crate::sensor::RangefinderSensor;
+    use propsonar_time::Instant;
 
     fn readings(plan: SensorFaultPlan, seed: u64) -> Vec<Option<SensorReading>> {
         let mut s = FaultySensor::new(Box::new(RangefinderSensor::new(3)), plan, seed);
@@ -93,7 +86,13 @@ mod tests {
             .map(|i| {
                 let t = f64::from(i) * 0.05;
                 let at = Instant::from_secs_f64;
-                s.measure(at(t), at(t + 0.05), &|_| 0.5, 0.0)
+                let track = |_: f64| 0.5;
+                s.measure(&SensorFrame {
+                    t0: at(t),
+                    t1: at(t + 0.05),
+                    track: &track,
+                    speed_m_s: 0.0,
+                })
             })
             .collect()
     }
