@@ -20,8 +20,16 @@ esac
 target_dir="${CARGO_TARGET_DIR:-$root/target}"
 command -v dpkg-deb >/dev/null 2>&1 || { echo "build-deb: dpkg-deb not found (Debian only)" >&2; exit 1; }
 
-cargo build --quiet --profile "$profile" -p propsonar --bin propsonar
-bin="$target_dir/$bin_subdir/propsonar"
+# PROPSONAR_BIN: package this binary instead of building one (60-deb.sh passes the one that
+# `cargo test --workspace` built: `cargo build -p propsonar` resolves other features and would
+# compile the workspace again).
+if [ -n "${PROPSONAR_BIN:-}" ]; then
+    bin="$PROPSONAR_BIN"
+    [ -x "$bin" ] || { echo "build-deb: PROPSONAR_BIN=$bin is not an executable" >&2; exit 2; }
+else
+    cargo build --quiet --profile "$profile" -p propsonar --bin propsonar
+    bin="$target_dir/$bin_subdir/propsonar"
+fi
 version=$(cargo metadata --no-deps --format-version 1 \
     | python3 -c 'import json,sys; print(next(p["version"] for p in json.load(sys.stdin)["packages"] if p["name"] == "propsonar"))')
 arch=$(dpkg --print-architecture)

@@ -4,6 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
+# The checks build from scratch on CI: incremental state is only written, never reused, there.
+export CARGO_INCREMENTAL="${CARGO_INCREMENTAL:-0}"
 bash scripts/install-deps.sh
 tree_state() { git status --porcelain 2>/dev/null; git diff 2>/dev/null | sha256sum; }
 before="$(tree_state)"

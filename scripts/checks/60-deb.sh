@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The Debian package: builds it from the debug binary check 20 left (scripts/build-deb.sh dev),
+# The Debian package: builds it from the debug binary check 20 left (scripts/build-deb.sh dev with
+# PROPSONAR_BIN),
 # installs it with dpkg -i (no systemd needed), checks its files, runs the unit's ExecStart for a
 # few seconds with the default config (it must start its loopback links and exit 0 on SIGTERM),
 # then removes and purges the package. Idempotent; writes only under target/.
@@ -12,7 +13,10 @@ if ! command -v dpkg >/dev/null 2>&1; then
     echo "60-deb: no dpkg on this machine, skipped"
     exit 0
 fi
-deb=$(bash scripts/build-deb.sh dev | tail -n 1)
+# The binary 20-cargo-test built (and 40-peers ran): no second build with other features.
+target_dir="${CARGO_TARGET_DIR:-$PWD/target}"
+cargo test --workspace --no-run --quiet
+deb=$(PROPSONAR_BIN="$target_dir/debug/propsonar" bash scripts/build-deb.sh dev | tail -n 1)
 
 cleanup() { dpkg -r propsonar >/dev/null 2>&1 || true; dpkg -P propsonar >/dev/null 2>&1 || true; }
 trap cleanup EXIT
