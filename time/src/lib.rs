@@ -164,17 +164,10 @@ impl fmt::Display for Instant {
     }
 }
 
-/// Seconds of a `Duration` as `f64`, for the laws' arithmetic (`Duration::as_secs_f64`, named for
-/// symmetry with [`duration_from_secs_f64`]).
-pub fn secs_f64(d: Duration) -> f64 {
-    d.as_secs_f64()
-}
-
 /// A `Duration` of `secs` seconds, rounded to the nanosecond; negative and NaN give zero, values
 /// too large saturate (never panics, unlike `Duration::from_secs_f64`).
 pub fn duration_from_secs_f64(secs: f64) -> Duration {
-    let nanos = (secs * 1e9 + 0.5) as u64;
-    Duration::from_nanos(nanos)
+    Instant::from_secs_f64(secs).since_epoch()
 }
 
 #[cfg(test)]
@@ -212,7 +205,6 @@ mod tests {
         assert_eq!(duration_from_secs_f64(0.05), Duration::from_millis(50));
         assert_eq!(duration_from_secs_f64(-1.0), Duration::ZERO);
         assert_eq!(duration_from_secs_f64(f64::NAN), Duration::ZERO);
-        assert_eq!(secs_f64(Duration::from_millis(250)), 0.25);
     }
 
     #[test]
