@@ -72,7 +72,8 @@ impl core::error::Error for DecodeError {}
 pub struct DecoderStats {
     /// Frames decoded into messages.
     pub frames: u32,
-    /// Candidate frames of known messages whose CRC failed.
+    /// Candidate frames of known messages whose CRC failed (or whose length is impossible for
+    /// the message: reported as [`DecodeError::BadCrc`] too).
     pub bad_crc: u32,
     /// Candidate frames naming an unknown message id.
     pub unknown_message: u32,
@@ -127,7 +128,7 @@ impl<M: Message> Decoder<M> {
         let scan = self.scanner.stats();
         DecoderStats {
             frames: self.frames,
-            bad_crc: scan.bad_crc as u32,
+            bad_crc: scan.bad_crc.wrapping_add(scan.bad_length) as u32,
             unknown_message: scan.unknown_message as u32,
             unsupported_flags: scan.unsupported_flags as u32,
             invalid_payload: self.invalid_payload,
@@ -177,6 +178,10 @@ impl<M: Message> Decoder<M> {
                 Scanned::Frame { frame, .. } => frame,
                 Scanned::Rejected(rejection) => match rejection {
                     Rejection::BadCrc { msg_id } => {
+                        return Some(Err(DecodeError::BadCrc { msg_id }))
+                    }
+                    // A length the message cannot have: as corrupt as a bad checksum.
+                    Rejection::BadLength { msg_id, .. } => {
                         return Some(Err(DecodeError::BadCrc { msg_id }))
                     }
                     Rejection::UnknownMessage { msg_id } => {

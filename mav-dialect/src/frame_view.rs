@@ -8,7 +8,8 @@ use core::marker::PhantomData;
 use mavlink_core::{MavlinkVersion, Message};
 
 use crate::frame::{
-    frame_crc, CRC_LEN, HEADER_LEN_V1, HEADER_LEN_V2, IFLAG_SIGNED, SIGNATURE_LEN, STX_V1, STX_V2,
+    frame_crc, CRC_LEN, HEADER_LEN_V1, HEADER_LEN_V2, IFLAG_SIGNED, MAX_PAYLOAD_LEN, SIGNATURE_LEN,
+    STX_V1, STX_V2,
 };
 
 /// Byte offsets shared by both versions.
@@ -39,10 +40,31 @@ pub const fn is_magic(byte: u8) -> bool {
     byte == STX_V1 || byte == STX_V2
 }
 
-/// Where the CRC_EXTRA byte of a message id comes from (a generated dialect, a router's table).
+/// Where the CRC_EXTRA byte of a message id comes from (a generated dialect, a router's table),
+/// and what payload length its frames may announce.
 pub trait CrcExtras {
     /// The CRC_EXTRA of `msg_id`, or `None` when the dialect does not define that message.
     fn crc_extra(&self, msg_id: u32) -> Option<u8>;
+
+    /// The payload length of every MAVLink 1 frame of the known message `msg_id`: its base fields
+    /// (MAVLink 1 carries no extension fields; mavlink C, rust-mavlink and pymavlink all send
+    /// exactly these bytes). `None` = not known, any length is checksummed.
+    fn v1_payload_len(&self, msg_id: u32) -> Option<u8> {
+        let _ = msg_id;
+        None
+    }
+}
+
+/// Whether the payload length in `header` is one a frame of its (known) message may carry:
+/// checked before any checksum, so a candidate with an impossible length costs no CRC.
+#[inline]
+pub fn payload_len_possible<E: CrcExtras + ?Sized>(extras: &E, header: &Header) -> bool {
+    match header.version {
+        MavlinkVersion::V1 => {
+            extras.v1_payload_len(header.msg_id).is_none_or(|len| len == header.payload_len)
+        }
+        MavlinkVersion::V2 => true,
+    }
 }
 
 /// [`CrcExtras`] of a generated dialect `M` (rust-mavlink's `Message::extra_crc`).
@@ -77,6 +99,13 @@ impl<M: Message> CrcExtras for DialectCrcExtras<M> {
         } else {
             Some(extra)
         }
+    }
+
+    fn v1_payload_len(&self, msg_id: u32) -> Option<u8> {
+        // MAVLink 1 serialisation writes the base fields only, never trimmed.
+        let message = M::default_message_from_id(msg_id)?;
+        let mut payload = [0u8; MAX_PAYLOAD_LEN];
+        u8::try_from(message.ser(MavlinkVersion::V1, &mut payload)).ok()
     }
 }
 

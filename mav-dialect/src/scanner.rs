@@ -1,6 +1,9 @@
 //! A resynchronising scanner that cuts an arbitrary byte stream (UART, TCP, UDP datagrams) into
 //! checked MAVLink frames, allocation-free and linear: whatever the bytes, every offset is
 //! CRC-checked at most once, so the work is at most [`MAX_STEPS_PER_BYTE`] steps per byte received.
+//! A candidate whose header is impossible (unsupported flags, a MAVLink 1 payload length other
+//! than its message's) is rejected before any checksum: a flood of magic bytes costs a couple of
+//! steps per byte, not a frame's checksum per byte.
 //!
 //! How it stays linear: the window never holds more than two frames' worth of unresolved bytes; a
 //! candidate (magic byte) that fails its header or checksum is dropped by one byte; offsets inside a
@@ -8,7 +11,9 @@
 //! checksummed again when they become the head.
 
 use crate::frame::MAX_FRAME_LEN;
-use crate::frame_view::{crc_matches, is_magic, CrcExtras, Frame, FrameError, Header};
+use crate::frame_view::{
+    crc_matches, is_magic, payload_len_possible, CrcExtras, Frame, FrameError, Header,
+};
 
 /// Scanner buffer: twice the largest unresolved window (a pending candidate plus one candidate
 /// starting inside it), so compaction copies at most one byte per byte received.
@@ -51,6 +56,13 @@ pub enum Rejection {
         /// Message id in the header.
         msg_id: u32,
     },
+    /// Known message id, payload length impossible for it (checked before the checksum).
+    BadLength {
+        /// Message id in the header.
+        msg_id: u32,
+        /// Payload length in the header.
+        payload_len: u8,
+    },
     /// Known message id, checksum wrong.
     BadCrc {
         /// Message id in the header.
@@ -79,6 +91,8 @@ pub struct ScannerStats {
     pub skipped_bytes: u64,
     /// Candidates rejected with [`Rejection::BadCrc`].
     pub bad_crc: u64,
+    /// Candidates rejected with [`Rejection::BadLength`].
+    pub bad_length: u64,
     /// Candidates rejected with [`Rejection::UnknownMessage`].
     pub unknown_message: u64,
     /// Candidates rejected with [`Rejection::UnsupportedFlags`].
@@ -94,6 +108,7 @@ impl ScannerStats {
     pub const fn garbage_bytes(&self) -> u64 {
         self.skipped_bytes
             + self.bad_crc
+            + self.bad_length
             + self.unknown_message
             + self.unsupported_flags
             + self.false_starts
@@ -194,6 +209,7 @@ impl Scanner {
                 unchecked: 0,
                 skipped_bytes: 0,
                 bad_crc: 0,
+                bad_length: 0,
                 unknown_message: 0,
                 unsupported_flags: 0,
                 false_starts: 0,
@@ -290,6 +306,7 @@ impl Scanner {
                     Rejection::UnsupportedFlags { .. } => &mut self.stats.unsupported_flags,
                     Rejection::UnknownMessage { .. } => &mut self.stats.unknown_message,
                     Rejection::BadCrc { .. } => &mut self.stats.bad_crc,
+                    Rejection::BadLength { .. } => &mut self.stats.bad_length,
                     Rejection::FalseStart | Rejection::UnframedUnknown { .. } => {
                         &mut self.stats.false_starts
                     }
@@ -359,6 +376,10 @@ impl Scanner {
         let len = header.frame_len();
         let avail = self.end - self.start;
         match extras.crc_extra(header.msg_id) {
+            Some(_) if !payload_len_possible(extras, &header) => {
+                let (msg_id, payload_len) = (header.msg_id, header.payload_len);
+                Step::Reject(Rejection::BadLength { msg_id, payload_len })
+            }
             Some(crc_extra) => {
                 if avail < len {
                     return self.wait_or_give_up(extras, end_of_input);
@@ -452,6 +473,9 @@ impl Scanner {
         let Some(crc_extra) = extras.crc_extra(header.msg_id) else {
             return Judged::Invalid;
         };
+        if !payload_len_possible(extras, &header) {
+            return Judged::Invalid;
+        }
         let len = header.frame_len();
         let Some(frame) = data.get(..len) else {
             return Judged::NeedMore;

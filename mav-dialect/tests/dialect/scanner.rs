@@ -1,9 +1,11 @@
 //! The linear scanner on hostile streams: 1 MB of magic bytes (0xFE, 0xFD, alternating) and seeded
 //! random bytes with valid frames interleaved; every valid frame is found, the work stays within
-//! `MAX_STEPS_PER_BYTE` per byte, and the output matches a naive rescan-everything reference.
+//! `MAX_STEPS_PER_BYTE` per byte (magic-byte floods a couple of steps per byte: their headers are
+//! impossible, no checksum is computed), and the output matches a naive rescan-everything
+//! reference.
 
 use propsonar_dialect::frame::{frame_crc, HEADER_LEN_V2, IFLAG_SIGNED, SIGNATURE_LEN};
-use propsonar_dialect::frame_view::{is_magic, Header};
+use propsonar_dialect::frame_view::{is_magic, payload_len_possible, Header};
 use propsonar_dialect::propsonar::{MavState, HEARTBEAT_DATA};
 use propsonar_dialect::scanner::{Rejection, MAX_STEPS_PER_BYTE};
 use propsonar_dialect::{
@@ -128,14 +130,22 @@ fn scan_chunked(
     (frames, scanner)
 }
 
-fn assert_linear(what: &str, scanner: &Scanner, n: usize) {
+fn assert_steps_per_byte(what: &str, scanner: &Scanner, n: usize, bound: u64) {
     let steps = scanner.steps();
     assert!(
-        steps <= MAX_STEPS_PER_BYTE * n as u64,
-        "{what}: {steps} steps for {n} bytes ({:.1}/byte) exceeds {MAX_STEPS_PER_BYTE}/byte",
+        steps <= bound * n as u64,
+        "{what}: {steps} steps for {n} bytes ({:.1}/byte) exceeds {bound}/byte",
         steps as f64 / n as f64
     );
 }
+
+fn assert_linear(what: &str, scanner: &Scanner, n: usize) {
+    assert_steps_per_byte(what, scanner, n, MAX_STEPS_PER_BYTE);
+}
+
+/// Steps per byte a flood of magic bytes may cost: a look at the byte, at its header, at the
+/// next byte. A checksum per candidate would be ~260.
+const FLOOD_STEPS_PER_BYTE: u64 = 3;
 
 #[test]
 fn a_megabyte_of_magic_bytes_is_linear_and_yields_nothing() {
@@ -149,7 +159,8 @@ fn a_megabyte_of_magic_bytes_is_linear_and_yields_nothing() {
             let stream = &stream[..len];
             let (frames, scanner) = scan_chunked(policy, stream, CHUNK_LEN);
             assert!(frames.is_empty(), "{name} {policy:?}: made up {} frames", frames.len());
-            assert_linear(&format!("{name} {policy:?}"), &scanner, stream.len());
+            let what = format!("{name} {policy:?}");
+            assert_steps_per_byte(&what, &scanner, stream.len(), FLOOD_STEPS_PER_BYTE);
             assert_eq!(scanner.stats().garbage_bytes(), stream.len() as u64, "{name} {policy:?}");
         }
     }
@@ -211,7 +222,8 @@ fn random_bytes_with_frames_interleaved_lose_no_frame_and_stay_linear() {
 }
 
 /// The naive decoder semantics, rescanning from every offset: at a magic byte with a whole frame
-/// of a known id and a good checksum, take it; otherwise move one byte on.
+/// of a known id, a payload length possible for it and a good checksum, take it; otherwise move
+/// one byte on.
 fn naive_decoder_frames(stream: &[u8]) -> Vec<Vec<u8>> {
     let mut frames = Vec::new();
     let mut at = 0;
@@ -219,6 +231,7 @@ fn naive_decoder_frames(stream: &[u8]) -> Vec<Vec<u8>> {
         let data = &stream[at..];
         let whole = Header::parse(data).ok().and_then(|header| {
             let extra = EXTRAS.crc_extra(header.msg_id)?;
+            payload_len_possible(&EXTRAS, &header).then_some(())?;
             let frame = data.get(..header.frame_len())?;
             propsonar_dialect::frame_view::crc_matches(&header, frame, extra).then_some(frame)
         });
@@ -288,4 +301,32 @@ fn router_policy_passes_cleanly_framed_unknown_ids_unchecked() {
     let (got, _) = scan(ScanPolicy::DECODER, &stream);
     assert_eq!(got, vec![(real, true)]);
     assert!(stream.iter().filter(|&&b| is_magic(b)).count() >= 3);
+}
+
+#[test]
+fn a_mavlink1_frame_with_a_length_its_message_cannot_have_is_rejected_before_its_checksum() {
+    // A v1 HEARTBEAT (9 payload bytes) grown to 12 bytes, its checksum recomputed: well formed
+    // but impossible (MAVLink 1 carries exactly the base fields).
+    let mut grown = catalogue(2)[0].clone();
+    let crc_at = grown.len() - 2;
+    grown.truncate(crc_at);
+    grown.extend([0, 0, 0]);
+    grown[1] = 12;
+    let crc = frame_crc(&grown[1..], <HEARTBEAT_DATA as MessageData>::EXTRA_CRC);
+    grown.extend(crc.to_le_bytes());
+    let real = catalogue(2)[0].clone();
+    for policy in [ScanPolicy::ROUTER, ScanPolicy::DECODER] {
+        let mut scanner = Scanner::new(policy);
+        scanner.push(&[&grown[..], &real].concat());
+        let first = scanner.next(&EXTRAS, true);
+        assert_eq!(
+            first,
+            Some(Scanned::Rejected(Rejection::BadLength { msg_id: 0, payload_len: 12 })),
+            "{policy:?}"
+        );
+        let steps_before_real = scanner.steps();
+        assert!(steps_before_real <= 2, "{policy:?}: {steps_before_real} steps: no checksum");
+        let (got, _) = scan(policy, &[&grown[..], &real].concat());
+        assert_eq!(got, vec![(real.clone(), true)], "{policy:?}");
+    }
 }

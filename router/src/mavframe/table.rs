@@ -1,11 +1,12 @@
 //! What the router must know per message id without decoding payloads: the crc_extra byte that seeds
-//! the checksum and the payload offsets of target_system / target_component (as mavlink-router's
-//! generated `mavlink_msg_entry_t` table has them).
+//! the checksum, the payload offsets of target_system / target_component (as mavlink-router's
+//! generated `mavlink_msg_entry_t` table has them) and the MAVLink 1 payload length (which lets the
+//! scanner reject a candidate by its header, before any checksum).
 
 use std::collections::HashMap;
 use std::sync::OnceLock;
 
-use propsonar_dialect::frame_view::CrcExtras;
+use propsonar_dialect::frame_view::{CrcExtras, DialectCrcExtras};
 use propsonar_dialect::mavlink_core::{MavlinkVersion, Message};
 
 /// Value written into a target field while probing for its offset (any nonzero byte would do).
@@ -22,6 +23,8 @@ pub struct MessageInfo {
     pub target_system_offset: Option<u8>,
     /// Byte offset of `target_component` in the wire payload, if the message has one.
     pub target_component_offset: Option<u8>,
+    /// Payload length of a MAVLink 1 frame of this message (its base fields), if known.
+    pub v1_payload_len: Option<u8>,
 }
 
 /// Message id -> [`MessageInfo`] for every message of a dialect.
@@ -55,6 +58,7 @@ impl MessageTable {
                 crc_extra: M::extra_crc(id),
                 target_system_offset: probe_offset::<M>(id, |m| m.target_system_id_mut())?,
                 target_component_offset: probe_offset::<M>(id, |m| m.target_component_id_mut())?,
+                v1_payload_len: DialectCrcExtras::<M>::new().v1_payload_len(id),
             };
             Some((id, info))
         });
@@ -82,6 +86,11 @@ impl CrcExtras for MessageTable {
     #[inline]
     fn crc_extra(&self, msg_id: u32) -> Option<u8> {
         self.get(msg_id).map(|info| info.crc_extra)
+    }
+
+    #[inline]
+    fn v1_payload_len(&self, msg_id: u32) -> Option<u8> {
+        self.get(msg_id).and_then(|info| info.v1_payload_len)
     }
 }
 

@@ -45,20 +45,22 @@ const DISTANCE_SENSOR_SIGNED: [u8; 39] = [
 
 /// crc_extra and target offsets of the messages above, as common.xml defines them.
 pub(crate) fn literal_table() -> MessageTable {
-    let plain = |crc_extra| MessageInfo {
+    let plain = |crc_extra, v1_len| MessageInfo {
         crc_extra,
         target_system_offset: None,
         target_component_offset: None,
+        v1_payload_len: Some(v1_len),
     };
     MessageTable::from_entries([
-        (0, plain(50)),
-        (132, plain(85)),
+        (0, plain(50, 9)),
+        (132, plain(85, 14)),
         (
             76,
             MessageInfo {
                 crc_extra: 152,
                 target_system_offset: Some(30),
                 target_component_offset: Some(31),
+                v1_payload_len: Some(33),
             },
         ),
     ])
@@ -298,7 +300,8 @@ fn dialect_table_matches_common_xml() {
         Some(MessageInfo {
             crc_extra: 50,
             target_system_offset: None,
-            target_component_offset: None
+            target_component_offset: None,
+            v1_payload_len: Some(9),
         })
     );
     // COMMAND_LONG: target_system/target_component after 7 floats and the u16 command.
