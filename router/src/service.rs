@@ -3,12 +3,20 @@
 //! link loses its own frames (counted), never another link's. Control messages and shutdown travel
 //! apart from the data, so shutdown is never stuck behind a flood. Also the [`InternalLink`]. The
 //! task sleeps until the core's `poll_timeout` or the status line, whichever is first.
+//!
+//! Datagram links take a shorter path ([`LinkInput::route_datagrams`]): the link task routes what
+//! it received itself, under the service's lock, and the frames go straight out of the
+//! destination's socket ([`LinkSink::Datagram`]) unless that would block. No queue hop and no
+//! wake-up of another task per frame, as mavlink-router's single loop; the link's own socket
+//! buffer is its bounded input queue.
 
 use std::collections::HashMap;
+use std::net::SocketAddr;
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
+use tokio::net::UdpSocket;
 use tokio::sync::{mpsc, oneshot, watch, Notify};
 use tokio::task::JoinHandle;
 use tokio::time::Instant;
@@ -64,12 +72,38 @@ pub enum LinkSink {
     Tagged { tx: mpsc::Sender<Outbound>, in_flight: Arc<AtomicUsize>, quota: usize },
     /// A task serving exactly this link.
     Frames(mpsc::Sender<RawFrame>),
+    /// A UDP peer: frames are sent right away from `socket` to `peer` by whichever task routes
+    /// them; only when the socket would block (or frames already wait) do they go to `queue`,
+    /// which the link task sends once the socket is writable.
+    Datagram { socket: Arc<UdpSocket>, peer: SocketAddr, queue: Box<LinkSink> },
 }
 
 impl LinkSink {
-    /// Queues without waiting; false if the link's queue (or quota) is full or closed.
+    /// Whether nothing this sink queued is still waiting to be sent.
+    fn nothing_queued(&self) -> bool {
+        match self {
+            LinkSink::Tagged { in_flight, .. } => in_flight.load(Ordering::Relaxed) == 0,
+            LinkSink::Frames(tx) => tx.capacity() == tx.max_capacity(),
+            LinkSink::Datagram { queue, .. } => queue.nothing_queued(),
+        }
+    }
+
+    /// Sends or queues without waiting; false if the link's queue (or quota) is full or closed.
     fn offer(&self, link: LinkId, frame: &RawFrame) -> bool {
         match self {
+            LinkSink::Datagram { socket, peer, queue } => {
+                if queue.nothing_queued() {
+                    match socket.try_send_to(frame, *peer) {
+                        Ok(_) => return true,
+                        Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
+                        Err(e) => {
+                            tracing::debug!(%peer, "udp send failed: {e}");
+                            return false;
+                        }
+                    }
+                }
+                queue.offer(link, frame)
+            }
             LinkSink::Tagged { tx, in_flight, quota } => {
                 if in_flight.load(Ordering::Relaxed) >= *quota {
                     return false;
@@ -112,12 +146,33 @@ pub struct LinkInput {
     /// Chunks dropped because this link's queue was full; folded into its counters by the router.
     overflow: Arc<AtomicU64>,
     wake: Arc<Notify>,
+    service: SharedService,
 }
 
 impl LinkInput {
     /// The routing link this input feeds.
     pub fn link(&self) -> LinkId {
         self.link
+    }
+
+    /// Routes received datagrams right away on the caller's task (see the module comment):
+    /// each is whole frames (`end_of_input`). Wakes the router task only when its timer must
+    /// move (the dedup window got its first frame).
+    pub fn route_datagrams<'a>(
+        &self,
+        datagrams: impl IntoIterator<Item = &'a [u8]>,
+    ) -> Result<(), RouterClosed> {
+        let mut service = self.service.lock()?;
+        let due_before = service.core.poll_timeout();
+        let now = service.epoch.instant();
+        for datagram in datagrams {
+            service.core.handle_bytes(now, self.link, datagram, true);
+            service.deliver_all();
+        }
+        if service.core.poll_timeout() != due_before {
+            self.wake.notify_one();
+        }
+        Ok(())
     }
 
     /// Queues received bytes without waiting (datagrams): if this link's queue is full the bytes
@@ -269,6 +324,27 @@ impl Router {
     }
 }
 
+/// The router task's state, shared with the datagram links that route on their own task.
+#[derive(Clone)]
+struct SharedService(Arc<Mutex<Service>>);
+
+impl std::fmt::Debug for SharedService {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("SharedService")
+    }
+}
+
+impl SharedService {
+    /// The service, unless the router has stopped (or a holder panicked).
+    fn lock(&self) -> Result<MutexGuard<'_, Service>, RouterClosed> {
+        let service = self.0.lock().map_err(|_| RouterClosed)?;
+        if service.closed {
+            return Err(RouterClosed);
+        }
+        Ok(service)
+    }
+}
+
 /// One link's input queue, as the router task holds it.
 #[derive(Debug)]
 struct InputQueue {
@@ -288,10 +364,12 @@ struct Service {
     tlog: Option<TlogWriter<std::io::BufWriter<std::fs::File>>>,
     /// Core time zero: when the task started.
     epoch: Epoch,
+    /// The router task has stopped: links must stop routing.
+    closed: bool,
 }
 
 impl Service {
-    fn control(&mut self, command: Control) {
+    fn control(&mut self, command: Control, shared: &SharedService) {
         match command {
             Control::Attach { options, sink, reply } => {
                 let name = options.name.clone();
@@ -301,7 +379,9 @@ impl Service {
                 let overflow = Arc::new(AtomicU64::new(0));
                 self.inputs.push(InputQueue { link, rx, overflow: overflow.clone() });
                 tracing::info!(link = %name, id = %link, "link attached");
-                let _ = reply.send(LinkInput { link, tx, overflow, wake: self.wake.clone() });
+                let wake = self.wake.clone();
+                let service = shared.clone();
+                let _ = reply.send(LinkInput { link, tx, overflow, wake, service });
             }
             Control::Detach(id) => {
                 tracing::info!(link = self.core.link_name(id).unwrap_or("?"), id = %id, "link detached");
@@ -418,7 +498,7 @@ async fn run(
 ) {
     let epoch = Epoch::now();
     let start = Instant::now();
-    let mut service = Service {
+    let service = Service {
         core: RouterCore::new(options.routing.clone(), MessageTable::propsonar()),
         sinks: HashMap::new(),
         inputs: Vec::new(),
@@ -426,7 +506,10 @@ async fn run(
         wake: Arc::new(Notify::new()),
         tlog: options.tlog,
         epoch,
+        closed: false,
     };
+    let shared = SharedService(Arc::new(Mutex::new(service)));
+    let wake = shared.lock().map(|s| s.wake.clone()).unwrap_or_default();
     let status_period =
         if options.status_interval.is_zero() { NO_STATUS_PERIOD } else { options.status_interval };
     let mut next_status = start.checked_add(status_period).unwrap_or(start + NO_STATUS_PERIOD);
@@ -434,20 +517,22 @@ async fn run(
         if *shutdown.borrow() {
             break;
         }
-        while let Ok(command) = control.try_recv() {
-            service.control(command);
-        }
-        if Instant::now() >= next_status {
-            service.status("status");
-            next_status = Instant::now().checked_add(status_period).unwrap_or(next_status);
-        }
-        let core_due = service.timers();
-        if service.input_round(&shutdown) {
+        let (core_due, worked) = {
+            let Ok(mut service) = shared.lock() else { break };
+            while let Ok(command) = control.try_recv() {
+                service.control(command, &shared);
+            }
+            if Instant::now() >= next_status {
+                service.status("status");
+                next_status = Instant::now().checked_add(status_period).unwrap_or(next_status);
+            }
+            (service.timers(), service.input_round(&shutdown))
+        };
+        if worked {
             // Let link tasks run between rounds (they share the runtime's threads).
             tokio::task::yield_now().await;
             continue;
         }
-        let wake = service.wake.clone();
         let wake_at = core_due.map_or(next_status, |due| due.min(next_status));
         tokio::select! {
             biased;
@@ -458,11 +543,19 @@ async fn run(
             }
             command = control.recv() => {
                 let Some(command) = command else { break };
-                service.control(command);
+                let Ok(mut service) = shared.lock() else { break };
+                service.control(command, &shared);
             }
             _ = wake.notified() => {}
             _ = tokio::time::sleep_until(wake_at) => {}
         }
     }
-    service.status("final status");
+    let stopped = shared.0.lock();
+    if let Ok(mut service) = stopped {
+        service.status("final status");
+        // Links find the router gone: their input queues close, their routing calls fail.
+        service.closed = true;
+        service.inputs.clear();
+        service.sinks.clear();
+    }
 }

@@ -15,7 +15,8 @@ const FLOOD_CHUNK_LEN: usize = 2 * 1024;
 /// Bursts offered back to back, far more than a link's input queue holds.
 const FLOOD_CHUNKS: usize = 400;
 
-fn heartbeat(seq: u8, sysid: u8, compid: u8) -> Vec<u8> {
+/// A MAVLink 2 HEARTBEAT from (sysid, compid) with sequence `seq`.
+pub(crate) fn heartbeat(seq: u8, sysid: u8, compid: u8) -> Vec<u8> {
     let payload = [0u8, 0, 0, 0, 2, 3, 0, 4, 3];
     let mut frame = vec![0xFD, payload.len() as u8, 0, 0, seq, sysid, compid, 0, 0, 0];
     frame.extend_from_slice(&payload);

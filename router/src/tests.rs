@@ -359,6 +359,8 @@ fn status_line_names_every_link_with_its_counters() {
 mod trust_signing;
 /// Bytes of 0xFE in the burst of the flood tests (issue 12: 16 KB froze every link for ~48 s).
 const FLOOD_LEN: usize = 16 * 1024;
+/// Scanner steps per byte of 0xFE at most: a look at the byte and at its (impossible) header.
+const FLOOD_STEPS_PER_BYTE: u64 = 3;
 
 #[test]
 fn a_16_kb_burst_of_0xfe_on_one_link_leaves_the_others_unaffected() {
@@ -375,6 +377,13 @@ fn a_16_kb_burst_of_0xfe_on_one_link_leaves_the_others_unaffected() {
     assert!(
         steps <= MAX_STEPS_PER_BYTE * FLOOD_LEN as u64,
         "{steps} scanner steps for {FLOOD_LEN} bytes: not linear"
+    );
+    // The work, not the clock: every candidate is rejected by its header (no checksum), a few
+    // steps per byte; at even 100 ns a step the burst costs ~5 ms of one core, under issue 12's
+    // 10 ms for the other links' frames (the UDP test in link::tests checks they get through).
+    assert!(
+        steps <= FLOOD_STEPS_PER_BYTE * FLOOD_LEN as u64,
+        "{steps} scanner steps for {FLOOD_LEN} bytes of 0xFE: more than {FLOOD_STEPS_PER_BYTE}/byte"
     );
     let beat = heartbeat(1, 255, 190);
     core.handle_bytes(ms(21), gcs, &beat, true);

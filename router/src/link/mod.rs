@@ -2,14 +2,18 @@
 //! UDP (server, client) and TCP (server, client); the in-process link lives in `router`.
 
 mod backoff;
+mod batch;
 mod serial;
 mod spec;
 mod stream;
 mod tcp;
+#[cfg(test)]
+mod tests;
 mod udp;
 
 use std::io;
 use std::net::{Ipv4Addr, Ipv6Addr, SocketAddr};
+use std::sync::Arc;
 use std::time::Duration;
 
 use tokio::net::{TcpListener, UdpSocket};
@@ -17,6 +21,7 @@ use tokio::task::JoinHandle;
 
 pub use backoff::Backoff;
 pub use spec::{LinkSpec, SpecError};
+pub use udp::MAX_UDP_PEERS;
 
 use crate::signing::LinkSigning;
 use crate::trust::LinkTrust;
@@ -80,7 +85,7 @@ pub async fn start(config: LinkConfig, router: RouterHandle) -> io::Result<JoinH
         }
         LinkSpec::UdpServer { bind } => {
             let socket = UdpSocket::bind(bind).await.map_err(|e| with_context(e, "cannot bind"))?;
-            tokio::spawn(udp::run_server(socket, options, config.peer_timeout, router))
+            tokio::spawn(udp::run_server(Arc::new(socket), options, config.peer_timeout, router))
         }
         LinkSpec::UdpClient { remote } => {
             let any: SocketAddr = if remote.is_ipv4() {
@@ -89,7 +94,7 @@ pub async fn start(config: LinkConfig, router: RouterHandle) -> io::Result<JoinH
                 (Ipv6Addr::UNSPECIFIED, 0).into()
             };
             let socket = UdpSocket::bind(any).await.map_err(|e| with_context(e, "cannot bind"))?;
-            tokio::spawn(udp::run_client(socket, remote, options, router))
+            tokio::spawn(udp::run_client(Arc::new(socket), remote, options, router))
         }
         LinkSpec::TcpServer { bind } => {
             let listener =

@@ -5,6 +5,10 @@
 //! Isolation: the server's peer table is bounded ([`MAX_UDP_PEERS`]); every peer has its own input
 //! queue and its own quota ([`PEER_QUEUE_LEN`]) in the shared output queue, so a crowd of fake or
 //! flooding peers costs the real one nothing.
+//!
+//! Speed: a received datagram is routed on this task (no hop through the router task's queues)
+//! and frames for UDP peers leave from their socket at once ([`LinkSink::Datagram`]); this task
+//! sends only what would have blocked.
 
 use std::collections::HashMap;
 use std::net::SocketAddr;
@@ -12,14 +16,17 @@ use std::sync::atomic::AtomicUsize;
 use std::sync::Arc;
 use std::time::Duration;
 
+use std::io::ErrorKind;
+
+use tokio::io::Interest;
 use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 use tokio::time::Instant;
 
-use crate::{LinkId, LinkInput, LinkOptions, LinkSink, RouterHandle, LINK_QUEUE_LEN};
-
-/// Largest UDP payload (IPv4); MAVLink datagrams are far smaller, but never truncate.
-const DATAGRAM_BUF_LEN: usize = 65_536;
+use super::batch::DatagramBatch;
+use crate::{
+    LinkId, LinkInput, LinkOptions, LinkSink, Outbound, RouterClosed, RouterHandle, LINK_QUEUE_LEN,
+};
 /// How often idle peers are looked for.
 const EXPIRY_CHECK: Duration = Duration::from_secs(1);
 /// Peers one UDP server routes for at once; a new peer beyond this replaces the one silent
@@ -37,81 +44,135 @@ struct Peer {
     heard: Instant,
 }
 
+/// Batches taken from the socket per wake-up before the outbound queue and the expiry timer get
+/// their turn (a flooding socket does not starve them).
+const BATCHES_PER_WAKE: usize = 4;
+
+/// The server's peer table and what it needs to admit a new peer.
+struct Server {
+    socket: Arc<UdpSocket>,
+    options: LinkOptions,
+    router: RouterHandle,
+    /// The shared output queue (frames that would have blocked the socket).
+    tx: mpsc::Sender<Outbound>,
+    peers: HashMap<SocketAddr, Peer>,
+    addresses: HashMap<LinkId, SocketAddr>,
+    refused: u64,
+}
+
+impl Server {
+    /// Makes sure `peer` has a routing link (evicting the peer silent longest if the table is
+    /// full and one may go); false if the datagram must be dropped.
+    async fn admit(&mut self, peer: SocketAddr, now: Instant) -> Result<bool, RouterClosed> {
+        if self.peers.contains_key(&peer) {
+            return Ok(true);
+        }
+        if self.peers.len() >= MAX_UDP_PEERS {
+            let Some(old) = evictable(&self.peers, now) else {
+                self.refused += 1;
+                if self.refused.is_power_of_two() {
+                    let refused = self.refused;
+                    tracing::warn!(link = %self.options.name, %peer, refused, "udp peer table full, datagram dropped");
+                }
+                return Ok(false);
+            };
+            tracing::info!(link = %self.options.name, peer = %old, "udp peer evicted for a new one");
+            self.forget(old).await;
+        }
+        let name = format!("{}/{peer}", self.options.name);
+        let peer_options = LinkOptions { name, ..self.options.clone() };
+        let in_flight = Arc::new(AtomicUsize::new(0));
+        let queue = LinkSink::Tagged { tx: self.tx.clone(), in_flight, quota: PEER_QUEUE_LEN };
+        let sink = LinkSink::Datagram { socket: self.socket.clone(), peer, queue: Box::new(queue) };
+        let input = self.router.attach(peer_options, sink).await?;
+        tracing::info!(link = %self.options.name, %peer, "udp peer joined");
+        self.addresses.insert(input.link(), peer);
+        self.peers.insert(peer, Peer { input, heard: now });
+        Ok(true)
+    }
+
+    /// Removes a peer and its routing link.
+    async fn forget(&mut self, peer: SocketAddr) {
+        if let Some(gone) = self.peers.remove(&peer) {
+            self.addresses.remove(&gone.input.link());
+            self.router.detach(gone.input.link()).await;
+        }
+    }
+
+    /// Admits the senders of, and routes, every datagram of the last receive.
+    async fn route(&mut self, batch: &DatagramBatch) -> Result<(), RouterClosed> {
+        let now = Instant::now();
+        for (datagram, peer) in batch.datagrams() {
+            if !self.admit(peer, now).await? {
+                continue;
+            }
+            let Some(entry) = self.peers.get_mut(&peer) else { continue };
+            entry.heard = now;
+            entry.input.route_datagrams([datagram])?;
+        }
+        Ok(())
+    }
+}
+
 /// Runs the server on a bound socket until the router stops.
 pub async fn run_server(
-    socket: UdpSocket,
+    socket: Arc<UdpSocket>,
     options: LinkOptions,
     peer_timeout: Duration,
     router: RouterHandle,
 ) {
     let (tx, mut outbound) = mpsc::channel(MAX_UDP_PEERS * PEER_QUEUE_LEN);
-    let mut peers: HashMap<SocketAddr, Peer> = HashMap::new();
-    let mut addresses: HashMap<LinkId, SocketAddr> = HashMap::new();
-    let mut refused: u64 = 0;
-    let mut buf = vec![0u8; DATAGRAM_BUF_LEN];
+    let mut server = Server {
+        socket: socket.clone(),
+        options,
+        router,
+        tx,
+        peers: HashMap::new(),
+        addresses: HashMap::new(),
+        refused: 0,
+    };
+    let mut batch = DatagramBatch::new();
     let mut expiry = tokio::time::interval(EXPIRY_CHECK);
     loop {
         tokio::select! {
-            received = socket.recv_from(&mut buf) => {
-                let (n, peer) = match received {
-                    Ok(r) => r,
-                    // ICMP errors from earlier sends surface here on some systems: not fatal.
-                    Err(e) => { tracing::debug!(link = %options.name, "udp receive error: {e}"); continue; }
-                };
-                let now = Instant::now();
-                if !peers.contains_key(&peer) {
-                    if peers.len() >= MAX_UDP_PEERS {
-                        match evictable(&peers, now) {
-                            Some(old) => {
-                                if let Some(gone) = peers.remove(&old) {
-                                    addresses.remove(&gone.input.link());
-                                    tracing::info!(link = %options.name, peer = %old, "udp peer evicted for a new one");
-                                    router.detach(gone.input.link()).await;
-                                }
-                            }
-                            None => {
-                                refused += 1;
-                                if refused.is_power_of_two() {
-                                    tracing::warn!(link = %options.name, %peer, refused, "udp peer table full, datagram dropped");
-                                }
-                                continue;
-                            }
+            ready = socket.readable() => {
+                if ready.is_err() {
+                    return;
+                }
+                for _ in 0..BATCHES_PER_WAKE {
+                    match socket.try_io(Interest::READABLE, || batch.recv(&socket)) {
+                        Ok(_) => {}
+                        Err(e) if e.kind() == ErrorKind::WouldBlock => break,
+                        // ICMP errors from earlier sends surface here on some systems: not fatal.
+                        Err(e) => {
+                            tracing::debug!(link = %server.options.name, "udp receive error: {e}");
+                            break;
                         }
                     }
-                    let peer_options = LinkOptions { name: format!("{}/{peer}", options.name), ..options.clone() };
-                    let sink = LinkSink::Tagged { tx: tx.clone(), in_flight: Arc::new(AtomicUsize::new(0)), quota: PEER_QUEUE_LEN };
-                    let Ok(input) = router.attach(peer_options, sink).await else { return };
-                    tracing::info!(link = %options.name, %peer, "udp peer joined");
-                    addresses.insert(input.link(), peer);
-                    peers.insert(peer, Peer { input, heard: now });
-                }
-                let Some(entry) = peers.get_mut(&peer) else { continue };
-                entry.heard = now;
-                if entry.input.offer(buf[..n].to_vec(), true).is_err() {
-                    return;
+                    if server.route(&batch).await.is_err() {
+                        return;
+                    }
                 }
             }
             Some(out) = outbound.recv() => {
                 out.done();
-                if let Some(peer) = addresses.get(&out.link) {
+                if let Some(peer) = server.addresses.get(&out.link) {
                     if let Err(e) = socket.send_to(&out.frame, peer).await {
-                        tracing::debug!(link = %options.name, %peer, "udp send failed: {e}");
+                        tracing::debug!(link = %server.options.name, %peer, "udp send failed: {e}");
                     }
                 }
             }
             _ = expiry.tick() => {
                 let now = Instant::now();
-                let idle: Vec<SocketAddr> = peers
+                let idle: Vec<SocketAddr> = server
+                    .peers
                     .iter()
                     .filter(|(_, p)| now.saturating_duration_since(p.heard) > peer_timeout)
                     .map(|(peer, _)| *peer)
                     .collect();
                 for peer in idle {
-                    if let Some(gone) = peers.remove(&peer) {
-                        addresses.remove(&gone.input.link());
-                        tracing::info!(link = %options.name, %peer, "udp peer expired");
-                        router.detach(gone.input.link()).await;
-                    }
+                    tracing::info!(link = %server.options.name, %peer, "udp peer expired");
+                    server.forget(peer).await;
                 }
             }
         }
@@ -129,21 +190,24 @@ fn evictable(peers: &HashMap<SocketAddr, Peer>, now: Instant) -> Option<SocketAd
 
 /// Runs the client on a bound socket until the router stops.
 pub async fn run_client(
-    socket: UdpSocket,
+    socket: Arc<UdpSocket>,
     remote: SocketAddr,
     options: LinkOptions,
     router: RouterHandle,
 ) {
     let (tx, mut outbound) = mpsc::channel(LINK_QUEUE_LEN);
     let name = options.name.clone();
-    let Ok(input) = router.attach(options, LinkSink::Frames(tx)).await else { return };
-    let mut buf = vec![0u8; DATAGRAM_BUF_LEN];
+    let queue = Box::new(LinkSink::Frames(tx));
+    let sink = LinkSink::Datagram { socket: socket.clone(), peer: remote, queue };
+    let Ok(input) = router.attach(options, sink).await else { return };
+    // Largest UDP payload (IPv4): the client reads one datagram at a time and never truncates.
+    let mut buf = vec![0u8; 65_536];
     loop {
         tokio::select! {
             received = socket.recv_from(&mut buf) => {
                 match received {
                     Ok((n, _)) => {
-                        if input.offer(buf[..n].to_vec(), true).is_err() {
+                        if input.route_datagrams([&buf[..n]]).is_err() {
                             return;
                         }
                     }

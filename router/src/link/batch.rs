@@ -1,0 +1,96 @@
+//! Batched datagram receive for the UDP links: every datagram queued on a socket in one system
+//! call (recvmmsg on Linux; one recv per call elsewhere), into buffers allocated once per link.
+//! recvmmsg's message headers hold raw pointers (not `Send`, so not in a task's state): each
+//! thread keeps one set, allocated once, used only within a call.
+
+use std::net::SocketAddr;
+
+use tokio::net::UdpSocket;
+
+/// Datagrams taken per call at most.
+pub const BATCH: usize = 16;
+/// Bytes kept of one datagram. MAVLink datagrams are far smaller (mavlink-router reads at most
+/// 1120 bytes of one); a longer one loses its tail, and with it only the frames in that tail.
+pub const DATAGRAM_LEN: usize = 8192;
+
+/// Receive buffers and what the last [`DatagramBatch::recv`] put in them.
+pub struct DatagramBatch {
+    buffers: Box<[[u8; DATAGRAM_LEN]; BATCH]>,
+    lens: [usize; BATCH],
+    from: [Option<SocketAddr>; BATCH],
+    count: usize,
+}
+
+#[cfg(target_os = "linux")]
+thread_local! {
+    static HEADERS: std::cell::RefCell<nix::sys::socket::MultiHeaders<nix::sys::socket::SockaddrStorage>> =
+        std::cell::RefCell::new(nix::sys::socket::MultiHeaders::preallocate(BATCH, None));
+}
+
+impl std::fmt::Debug for DatagramBatch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DatagramBatch").field("count", &self.count).finish()
+    }
+}
+
+impl Default for DatagramBatch {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl DatagramBatch {
+    pub fn new() -> Self {
+        DatagramBatch {
+            buffers: Box::new([[0; DATAGRAM_LEN]; BATCH]),
+            lens: [0; BATCH],
+            from: [None; BATCH],
+            count: 0,
+        }
+    }
+
+    /// Takes what the socket has queued without waiting (WouldBlock when nothing is); returns how
+    /// many datagrams. Call from `UdpSocket::try_io` so tokio learns when the socket is drained.
+    #[cfg(target_os = "linux")]
+    pub fn recv(&mut self, socket: &UdpSocket) -> std::io::Result<usize> {
+        use nix::sys::socket::{recvmmsg, MsgFlags};
+        use std::io::IoSliceMut;
+        use std::os::fd::AsRawFd;
+
+        let (buffers, lens, from) = (&mut self.buffers, &mut self.lens, &mut self.from);
+        let count = HEADERS.with_borrow_mut(|headers| {
+            let mut slices = buffers.each_mut().map(|b| [IoSliceMut::new(&mut b[..])]);
+            let flags = MsgFlags::MSG_DONTWAIT;
+            let received = recvmmsg(socket.as_raw_fd(), headers, slices.iter_mut(), flags, None)
+                .map_err(std::io::Error::from)?;
+            let mut count = 0;
+            for (i, message) in received.enumerate() {
+                lens[i] = message.bytes.min(DATAGRAM_LEN);
+                from[i] = message.address.and_then(|a| match a.as_sockaddr_in() {
+                    Some(v4) => Some(SocketAddr::from(*v4)),
+                    None => a.as_sockaddr_in6().map(|v6| SocketAddr::from(*v6)),
+                });
+                count = i + 1;
+            }
+            Ok::<usize, std::io::Error>(count)
+        })?;
+        self.count = count;
+        Ok(count)
+    }
+
+    /// One datagram per call where recvmmsg is not available.
+    #[cfg(not(target_os = "linux"))]
+    pub fn recv(&mut self, socket: &UdpSocket) -> std::io::Result<usize> {
+        let (n, from) = socket.try_recv_from(&mut self.buffers[0])?;
+        self.lens[0] = n;
+        self.from[0] = Some(from);
+        self.count = 1;
+        Ok(1)
+    }
+
+    /// The datagrams of the last receive, with their senders (a sender the kernel did not
+    /// report is skipped).
+    pub fn datagrams(&self) -> impl Iterator<Item = (&[u8], SocketAddr)> + '_ {
+        (0..self.count).filter_map(|i| Some((&self.buffers[i][..self.lens[i]], self.from[i]?)))
+    }
+}
