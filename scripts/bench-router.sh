@@ -3,13 +3,26 @@
 # (router/benches/router_udp/): frames forwarded per router CPU-second, saturation frames/s, loss,
 # p50/p99 latency at 1k and 10k frames/s, CPU share. mavlink-routerd is taken from
 # $MAVLINK_ROUTERD or ../shared/peers/mavlink-routerd; without it only propsonar's rows are written
-# (with a note saying so). Writes docs/results/router-bench.md. About 30 s after the release build.
+# (with a note saying so); then the frame scanner's criterion bench (ns/byte). Writes
+# docs/results/router-bench.md. About 1.5 min after the release builds.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=docs/results/router-bench.md
 cargo bench --quiet -p propsonar-router --features tokio --bench router_udp --no-run
 load="$(cut -d' ' -f1-3 /proc/loadavg)"
 table="$(cargo bench --quiet -p propsonar-router --features tokio --bench router_udp)"
+# The frame scanner alone (mav-dialect/benches/scanner.rs, 64 KiB per iteration): ns per byte.
+scanner="$(cargo bench --quiet -p propsonar-dialect --bench scanner -- --warm-up-time 1 \
+    --measurement-time 3 --noplot 2>/dev/null | awk '
+    /^scanner\// { name = $1 }
+    /time:/ {
+        match($0, /\[[^]]*\]/); split(substr($0, RSTART + 1, RLENGTH - 2), v, " ")
+        unit = v[4]; mult = 0
+        if (unit == "ns") mult = 1; else if (unit == "µs" || unit == "us") mult = 1e3
+        else if (unit == "ms") mult = 1e6; else if (unit == "s") mult = 1e9
+        # (the "change: time: [-1% ...]" lines of a rerun are not times: skipped)
+        if (mult > 0) printf("| %s | %.2f |\n", name, v[3] * mult / 65536)
+    }')"
 mkdir -p "$(dirname "$out")"
 {
     echo "# Router benchmark: UDP -> UDP forwarding on loopback, side by side with mavlink-router"
@@ -29,8 +42,21 @@ mkdir -p "$(dirname "$out")"
     echo "the other. Frames are 24-byte MAVLink 2 SYSTEM_TIME carrying their send time; latency is"
     echo "receive time minus send time in the same process. \"saturation\" offers 200k frames as fast"
     echo "as the sender can; \"frames per CPU-s\" is frames delivered over the router's CPU time in"
-    echo "that run; \"CPU share\" is that CPU time over the run's wall time (offering + 0.5 s idle tail)."
+    echo "that run; \"CPU share\" is that CPU time over the run's wall time (offering + 0.5 s idle tail);"
+    echo "\"allocations per frame\" counts heap allocations on propsonar's router threads (a counting"
+    echo "global allocator in the bench) over the frames delivered."
     echo
     echo "$table"
+    echo
+    echo "## Frame scanner"
+    echo
+    echo "\`cargo bench -p propsonar-dialect --bench scanner\` (criterion, median of the run; 64 KiB"
+    echo "streams pushed in 4 KiB pieces): random bytes, all 0xFE (every offset a magic byte whose"
+    echo "MAVLink 1 header is impossible for its message, rejected before any checksum) and a"
+    echo "stream of valid frames, with the router's and the decoder's policies."
+    echo
+    echo "| stream / policy | ns per byte |"
+    echo "|---|---|"
+    echo "$scanner"
 } > "$out"
 cat "$out"

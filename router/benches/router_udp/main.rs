@@ -7,8 +7,10 @@
 //! receiver, all on 127.0.0.1. propsonar's router runs in this process as `propsonar run` sets it
 //! up (two `udp-server` links on a 2-worker tokio runtime); its CPU time is that of its worker
 //! threads only (not the load generator's). mavlink-routerd runs as a child process; its CPU time
-//! is that of all its threads. The two run one after the other, never at once.
+//! is that of all its threads. The two run one after the other, never at once. Heap allocations
+//! on propsonar's router threads are counted too (per forwarded frame).
 
+mod alloc_count;
 mod cpu;
 mod loadgen;
 mod peer;
@@ -32,6 +34,9 @@ const WORKER_THREADS: usize = 2;
 /// Name of the in-process router's worker threads (whose CPU time is the router's); Linux keeps
 /// 15 bytes of a thread name.
 const ROUTER_THREAD: &str = "router-worker";
+#[global_allocator]
+static ALLOCATOR: alloc_count::Counting = alloc_count::Counting;
+
 /// How long a router may take to start forwarding.
 const STARTUP_PATIENCE: Duration = Duration::from_secs(5);
 
@@ -41,6 +46,8 @@ struct UnderTest<'a> {
     into: SocketAddr,
     out: SocketAddr,
     cpu: Box<dyn Fn() -> Duration + 'a>,
+    /// Heap allocations the router has made so far, where they can be counted.
+    allocations: Box<dyn Fn() -> Option<u64> + 'a>,
 }
 
 /// One run's figures.
@@ -50,6 +57,7 @@ struct Row {
     offered: u32,
     received: Received,
     cpu: Duration,
+    allocations: Option<u64>,
     /// How long the sender offered frames.
     offered_for: Duration,
 }
@@ -90,6 +98,7 @@ fn measure(target: &UnderTest<'_>, epoch: Instant, rows: &mut Vec<Row>) -> Resul
     for (run, (load, count, rate_hz)) in plan.into_iter().enumerate() {
         let offer = Offer { run: run as u32, count, rate_hz };
         let cpu_before = (target.cpu)();
+        let allocations_before = (target.allocations)();
         let to = target.into;
         let tx = sender.try_clone().expect("clone sender");
         let started = Instant::now();
@@ -100,12 +109,15 @@ fn measure(target: &UnderTest<'_>, epoch: Instant, rows: &mut Vec<Row>) -> Resul
         let received = loadgen::receive(&receiver, offer.run, epoch);
         let offered_for = sending.join().expect("sender thread");
         let cpu = (target.cpu)().saturating_sub(cpu_before);
+        let allocations =
+            (target.allocations)().zip(allocations_before).map(|(after, before)| after - before);
         rows.push(Row {
             router: target.name.to_string(),
             load,
             offered: count - WARMUP_FRAMES,
             received,
             cpu,
+            allocations,
             offered_for,
         });
     }
@@ -131,8 +143,12 @@ fn print_row(row: &Row) {
         if cpu_s > 0.0 { format!("{:.0}k", f64::from(got) / cpu_s / 1e3) } else { "-".into() };
     // The run's CPU time over the time frames were offered plus the receiver's idle tail.
     let share = 100.0 * cpu_s / (row.offered_for + IDLE_END).as_secs_f64();
+    let per_frame = row
+        .allocations
+        .filter(|_| got > 0)
+        .map_or("-".into(), |n| format!("{:.2}", n as f64 / f64::from(got)));
     println!(
-        "| {} | {} | {} | {got} | {rate:.0} | {loss:.2} % | {:.0} µs | {:.0} µs | {cpu_s:.3} s | {share:.0} % | {per_cpu_s} |",
+        "| {} | {} | {} | {got} | {rate:.0} | {loss:.2} % | {:.0} µs | {:.0} µs | {cpu_s:.3} s | {share:.0} % | {per_cpu_s} | {per_frame} |",
         row.router,
         row.load,
         row.offered,
@@ -154,6 +170,7 @@ fn main() {
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(WORKER_THREADS)
         .thread_name(ROUTER_THREAD)
+        .on_thread_start(alloc_count::mark_this_thread)
         .enable_all()
         .build()
         .expect("tokio runtime");
@@ -165,6 +182,7 @@ fn main() {
         into: a,
         out: b,
         cpu: Box::new(move || cpu::threads_cpu(own_pid, |name| name == ROUTER_THREAD)),
+        allocations: Box::new(|| Some(alloc_count::router_allocations())),
     };
     if let Err(e) = measure(&propsonar, epoch, &mut rows) {
         notes.push(e);
@@ -183,6 +201,7 @@ fn main() {
                 into: a,
                 out: b,
                 cpu: Box::new(move || cpu::threads_cpu(pid, |_| true)),
+                allocations: Box::new(|| None),
             };
             if let Err(e) = measure(&reference, epoch, &mut rows) {
                 notes.push(e);
@@ -192,9 +211,9 @@ fn main() {
     }
 
     println!(
-        "| router | load | offered | delivered | frames/s delivered | loss | p50 latency | p99 latency | router CPU | CPU share | frames per CPU-s |"
+        "| router | load | offered | delivered | frames/s delivered | loss | p50 latency | p99 latency | router CPU | CPU share | frames per CPU-s | allocations per frame |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for row in &rows {
         print_row(row);
     }
