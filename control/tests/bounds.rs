@@ -33,17 +33,7 @@ const MISSIONS: [(&str, &[&str]); 5] = [
 
 /// A TOML literal for `v` (TOML spells the non-finite floats nan / inf / -inf).
 fn toml_number(v: f64) -> String {
-    if v.is_nan() {
-        "nan".into()
-    } else if v.is_infinite() {
-        if v > 0.0 {
-            "inf".into()
-        } else {
-            "-inf".into()
-        }
-    } else {
-        format!("{v:e}")
-    }
+    toml::Value::Float(v).to_string()
 }
 
 /// `text` with `field`'s value replaced by `value` (integers stay integers where they are whole).

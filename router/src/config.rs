@@ -536,17 +536,8 @@ block_msg_ids = [132]
     }
 
     fn toml_number(value: f64) -> String {
-        if value.is_nan() {
-            "nan".into()
-        } else if value.is_infinite() {
-            if value > 0.0 {
-                "inf".into()
-            } else {
-                "-inf".into()
-            }
-        } else {
-            format!("{value:?}")
-        }
+        // toml's own writer spells the non-finite floats nan / inf / -inf, as TOML does.
+        toml::Value::Float(value).to_string()
     }
 
     /// Loads `text` and builds everything a run builds from it; must not panic.

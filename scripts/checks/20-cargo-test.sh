@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
 # Every Rust unit, integration and doc test of the host workspace.
+# deps: host
 set -euo pipefail
 cargo test --workspace --quiet

@@ -6,6 +6,7 @@
 # their normal dependency trees hold no std-only crate.
 # Toolchain: scripts/build-firmware.sh picks rustup's target if installed, else Debian's rustc-web
 # + rust-web-src building `core` from source (DESIGN.md, "Building the firmware on these machines").
+# lane: own-target
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 TARGET=thumbv7em-none-eabihf

@@ -4,6 +4,7 @@
 # recorded-frames fixture must match the host run within 1 mm; reports the CPU share at 600 MHz.
 # `--record` writes that report to docs/results/firmware-cpu.md; without it (CI) the report goes to
 # firmware/target/firmware-cpu.md, so running the check never rewrites a tracked file.
+# lane: own-target
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 root=$PWD

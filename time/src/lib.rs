@@ -116,33 +116,26 @@ impl Instant {
     }
 }
 
-/// Saturating: time never wraps in a core.
-impl Add<Duration> for Instant {
-    type Output = Instant;
-    fn add(self, d: Duration) -> Instant {
-        self.saturating_add(d)
-    }
-}
+/// `Instant + Duration` and `Instant - Duration`, and their assigning forms, saturate: time never
+/// wraps in a core, and going back stops at the epoch.
+macro_rules! saturating_op {
+    ($op:ident::$f:ident, $assign:ident::$f_assign:ident, $saturating:ident) => {
+        impl $op<Duration> for Instant {
+            type Output = Instant;
+            fn $f(self, d: Duration) -> Instant {
+                self.$saturating(d)
+            }
+        }
 
-impl AddAssign<Duration> for Instant {
-    fn add_assign(&mut self, d: Duration) {
-        *self = *self + d;
-    }
+        impl $assign<Duration> for Instant {
+            fn $f_assign(&mut self, d: Duration) {
+                *self = self.$saturating(d);
+            }
+        }
+    };
 }
-
-/// Saturating at the epoch.
-impl Sub<Duration> for Instant {
-    type Output = Instant;
-    fn sub(self, d: Duration) -> Instant {
-        self.saturating_sub(d)
-    }
-}
-
-impl SubAssign<Duration> for Instant {
-    fn sub_assign(&mut self, d: Duration) {
-        *self = *self - d;
-    }
-}
+saturating_op!(Add::add, AddAssign::add_assign, saturating_add);
+saturating_op!(Sub::sub, SubAssign::sub_assign, saturating_sub);
 
 /// Saturating: an earlier `self` gives zero (as `std::time::Instant` does since Rust 1.60).
 impl Sub<Instant> for Instant {

@@ -240,7 +240,7 @@ fn intro(quick: bool) -> String {
         REACH_SHARE * 100.0
     );
     let _ = writeln!(md, "Conditions:\n");
-    for c in CONDITIONS {
+    for c in CONDITIONS.iter() {
         let _ = writeln!(md, "- `{}`: {} (`--noise {}`)", c.name, c.description, c.spec);
     }
     md.push('\n');

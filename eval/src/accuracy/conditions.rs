@@ -1,6 +1,8 @@
 //! The named test conditions of the evaluation (easy to hard) and the `--noise` spec of
 //! `propsonar simulate`: presets and `key=value` modifiers applied to a scene.
 
+use std::sync::LazyLock;
+
 use propsonar_sim::scene::PropellerSound;
 use propsonar_sim::{ActuatorNoise, NoiseColor, Reflection, Scene, SignalModel};
 
@@ -25,29 +27,19 @@ pub struct Condition {
     pub spec: &'static str,
 }
 
-/// The evaluation's conditions, easy to hard (issue 3 part 3), then three that locate the hard
-/// condition's two blockers: the ambient source's level, and everything but the ambient.
-pub const CONDITIONS: [Condition; 11] = [
-    Condition { name: "snr20", description: "white self-noise at 20 dB SNR", spec: "snr=20" },
-    Condition { name: "snr10", description: "white self-noise at 10 dB SNR", spec: "snr=10" },
-    Condition { name: "snr0", description: "white self-noise at 0 dB SNR", spec: "snr=0" },
-    Condition { name: "ambient", description: "20 dB self-noise + pink ambient point source at 0 dB", spec: "snr=20,ambient=0" },
-    Condition { name: "floor", description: "20 dB self-noise + rigid floor 1 m below", spec: "snr=20,floor=1" },
-    Condition { name: "soft", description: "20 dB self-noise + soft wall (reflection 0.7)", spec: "snr=20,wall=0.7" },
-    Condition { name: "mismatch", description: "20 dB self-noise + 1 dB mic gain mismatch", spec: "snr=20,mismatch=1" },
-    Condition {
-        name: "hard",
-        description: "all together: 0 dB pink self-noise, ambient 0 dB, floor 1 m, soft wall 0.7, 1 dB mismatch",
-        spec: "snr=0,self=pink,ambient=0,floor=1,wall=0.7,mismatch=1",
-    },
-    Condition { name: "ambient-10", description: "20 dB self-noise + pink ambient point source at -10 dB", spec: "snr=20,ambient=-10" },
-    Condition { name: "ambient-20", description: "20 dB self-noise + pink ambient point source at -20 dB", spec: "snr=20,ambient=-20" },
-    Condition {
-        name: "hard-no-ambient",
-        description: "hard without the ambient source: 0 dB pink self-noise, floor 1 m, soft wall 0.7, 1 dB mismatch",
-        spec: "snr=0,self=pink,floor=1,wall=0.7,mismatch=1",
-    },
-];
+/// The evaluation's conditions, easy to hard, in the order of the table in `eval/conditions.txt`
+/// (its header says what each field is; a unit test checks that every row parses).
+pub static CONDITIONS: LazyLock<Vec<Condition>> = LazyLock::new(|| {
+    include_str!("../../conditions.txt")
+        .lines()
+        .filter(|line| !line.trim().is_empty() && !line.starts_with('#'))
+        .filter_map(|line| {
+            let mut fields = line.splitn(3, '|').map(str::trim);
+            let (name, spec, description) = (fields.next()?, fields.next()?, fields.next()?);
+            Some(Condition { name, description, spec })
+        })
+        .collect()
+});
 
 /// Looks a condition up by name (also "clean": no noise at all).
 pub fn condition_spec(name: &str) -> Option<&'static str> {
@@ -162,5 +154,27 @@ fn unit(key: &str, v: f64) -> Result<f64, String> {
         Ok(v)
     } else {
         Err(format!("--noise: `{key}` must be within 0..1, got {v}"))
+    }
+}
+
+#[cfg(test)]
+mod table_tests {
+    use super::*;
+
+    #[test]
+    fn every_row_of_the_conditions_table_parses_and_builds_a_scene() {
+        let rows = include_str!("../../conditions.txt")
+            .lines()
+            .filter(|line| !line.trim().is_empty() && !line.starts_with('#'))
+            .count();
+        assert_eq!(CONDITIONS.len(), rows);
+        let mut names: Vec<&str> = CONDITIONS.iter().map(|c| c.name).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), rows, "condition names are unique");
+        for c in CONDITIONS.iter() {
+            assert!(!c.description.is_empty(), "{}", c.name);
+            apply_noise_spec(Scene::paper_vehicle(&PropellerSound::White), c.spec).expect(c.name);
+        }
     }
 }

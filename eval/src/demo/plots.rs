@@ -80,26 +80,15 @@ pub fn write_plots(dir: &Path, outcomes: &[DemoOutcome]) -> Result<Vec<String>, 
                 ],
             ));
         }
-        let name = format!("{}.png", test.name());
-        draw_panels(
-            &dir.join(&name),
-            &format!("{} test: position vs commanded (seed 1)", test.name()),
-            positions.len().max(1),
-            1,
-            (1100, 300),
-            &positions,
-        )?;
-        written.push(name);
-        let name = format!("estimates-{}.png", test.name());
-        draw_panels(
-            &dir.join(&name),
-            &format!("{} test: estimates vs truth (seed 1)", test.name()),
-            estimates.len().max(1),
-            1,
-            (1100, 300),
-            &estimates,
-        )?;
-        written.push(name);
+        let figures = [
+            (format!("{}.png", test.name()), "position vs commanded", &positions),
+            (format!("estimates-{}.png", test.name()), "estimates vs truth", &estimates),
+        ];
+        for (name, what, panels) in figures {
+            let title = format!("{} test: {what} (seed 1)", test.name());
+            draw_panels(&dir.join(&name), &title, panels.len().max(1), 1, (1100, 300), panels)?;
+            written.push(name);
+        }
         for f in [DemoFeedback::Beam, DemoFeedback::Channel] {
             let Some(r) = first_run(outcomes, test, f) else { continue };
             if r.delay_series.is_empty() {
