@@ -17,9 +17,9 @@ use std::sync::Arc;
 use super::counters::LinkCounters;
 use super::dedup::Dedup;
 use super::filter::Filter;
-use crate::mavframe::{Frame, FrameError, FrameSplitter, MessageTable, SplitterStats};
+use crate::mavframe::{Frame, FrameError, FrameHeader, FrameSplitter, MessageTable, SplitterStats};
 use crate::signing::{LinkSigning, SignatureDrop, SigningState};
-use crate::trust::{ImpostorAlert, LinkTrust, Refusal, Trust, TrustOptions};
+use crate::trust::{Alert, LinkTrust, Refusal, Trust, TrustOptions};
 
 /// A link of the router (a serial port, a UDP peer, a TCP client, an in-process component).
 /// Ids are never reused while the router lives.
@@ -365,15 +365,23 @@ impl RouterCore {
         };
         if let Some(verdict) = verdict {
             self.count_rx_drop(from);
-            if let (Verdict::Untrusted(_), Some(link)) = (verdict, self.links.get_mut(&from)) {
-                link.counters.not_permitted += 1;
+            if let Verdict::Untrusted(refusal) = verdict {
+                if let Some(link) = self.links.get_mut(&from) {
+                    link.counters.not_permitted += 1;
+                }
+                self.warn_refused(now, from, &header, refusal);
             }
             return (verdict, Vec::new());
         }
         match self.trust.claim(now, from, source, frame.is_checked()) {
             Err(Refusal::Impostor { pinned }) => {
-                self.refuse_impostor(now, from, source, pinned);
-                return (Verdict::Untrusted(Refusal::Impostor { pinned }), Vec::new());
+                if let Some(link) = self.links.get_mut(&from) {
+                    link.counters.rx_dropped += 1;
+                    link.counters.impostor += 1;
+                }
+                let refusal = Refusal::Impostor { pinned };
+                self.warn_refused(now, from, &header, refusal);
+                return (Verdict::Untrusted(refusal), Vec::new());
             }
             Ok(Some(previous)) => {
                 tracing::info!(
@@ -422,39 +430,47 @@ impl RouterCore {
         (Verdict::Forwarded, destinations)
     }
 
-    /// Drops an impostor's frame: counted on its link; a rate-limited WARN and a STATUSTEXT to the
-    /// ground stations.
-    fn refuse_impostor(&mut self, now: Instant, from: LinkId, source: (u8, u8), pinned: LinkId) {
-        if let Some(link) = self.links.get_mut(&from) {
-            link.counters.rx_dropped += 1;
-            link.counters.impostor += 1;
-        }
-        let Some(alert) = self.trust.impostor(now, source, pinned, from) else {
+    /// A refused frame's rate-limited WARN and STATUSTEXT to the ground stations (the refusal is
+    /// counted by the caller; the rate limit is per kind, see `trust`).
+    fn warn_refused(&mut self, now: Instant, from: LinkId, header: &FrameHeader, refusal: Refusal) {
+        let Some(alert) = self.trust.alert(now, from, header, refusal) else {
             return;
         };
-        let claimant = self.link_name(from).unwrap_or("?").to_string();
-        tracing::warn!(
-            source = ?source,
-            claimant = %claimant,
-            pinned = self.link_name(pinned).unwrap_or("?"),
-            suppressed = alert.suppressed,
-            "another link claims a pinned system/component: its frames are dropped"
-        );
-        self.queue_alert(now, &alert, &claimant);
+        let link_name = self.link_name(from).unwrap_or("?").to_string();
+        match refusal {
+            Refusal::Impostor { pinned } => tracing::warn!(
+                source = ?alert.source,
+                claimant = %link_name,
+                pinned = self.link_name(pinned).unwrap_or("?"),
+                suppressed = alert.suppressed,
+                "another link claims a pinned system/component: its frames are dropped"
+            ),
+            Refusal::CommandNotAllowed | Refusal::SensorNotAllowed => tracing::warn!(
+                source = ?alert.source,
+                link = %link_name,
+                msg_id = alert.msg_id,
+                suppressed = alert.suppressed,
+                "refused {refusal:?}: the link may not send this as this system/component"
+            ),
+        }
+        self.queue_alert(now, &alert, &link_name);
     }
 
     /// Queues the router's STATUSTEXT about `alert` for the ground-station links (every other
     /// outside link if none is marked as one), signed where the link signs.
-    fn queue_alert(&mut self, now: Instant, alert: &ImpostorAlert, claimant: &str) {
-        let text = format!("impostor {}/{} on {claimant}", alert.source.0, alert.source.1);
+    fn queue_alert(&mut self, now: Instant, alert: &Alert, link_name: &str) {
         let Some(bytes) = crate::trust::statustext_frame(
             self.trust.options().statustext_source,
             self.statustext_seq,
-            &text,
+            &alert.text(link_name),
         ) else {
             return;
         };
         self.statustext_seq = self.statustext_seq.wrapping_add(1);
+        let pinned = match alert.refusal {
+            Refusal::Impostor { pinned } => Some(pinned),
+            Refusal::CommandNotAllowed | Refusal::SensorNotAllowed => None,
+        };
         let outside = |l: &LinkState| l.up && !l.options.local;
         let mut destinations: Vec<LinkId> = self
             .links
@@ -466,7 +482,7 @@ impl RouterCore {
             destinations = self
                 .links
                 .iter()
-                .filter(|(&id, l)| outside(l) && id != alert.pinned && id != alert.claimant)
+                .filter(|(&id, l)| outside(l) && Some(id) != pinned && id != alert.link)
                 .map(|(&id, _)| id)
                 .collect();
         }

@@ -17,7 +17,7 @@ use propsonar_dialect::propsonar::{
     MISSION_SET_CURRENT_DATA, MISSION_WRITE_PARTIAL_LIST_DATA, PARAM_SET_DATA, SET_MODE_DATA,
     SET_POSITION_TARGET_GLOBAL_INT_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA,
 };
-use propsonar_dialect::{encode, MavHeader, MavMessage, MavlinkVersion, MessageData};
+use propsonar_dialect::{encode, MavHeader, MavMessage, MavlinkVersion, Message, MessageData};
 
 use crate::mavframe::FrameHeader;
 use crate::LinkId;
@@ -29,7 +29,8 @@ pub const DEFAULT_SENSOR: (u8, u8) = (1, 158);
 /// A pinned route moves to another link only after its link has been silent this long for that
 /// (sysid, compid): five missed 1 Hz heartbeats, when a ground station already shows it lost.
 pub const DEFAULT_TAKEOVER_AFTER: Duration = Duration::from_secs(5);
-/// At most one impostor warning (log line and STATUSTEXT) per this interval.
+/// At most one warning (log line and STATUSTEXT) of each kind (impostor, refused command or sensor
+/// report) per this interval.
 pub const DEFAULT_WARN_INTERVAL: Duration = Duration::from_secs(10);
 
 /// Messages that command the vehicle or change what it does: from a ground-station link only the
@@ -68,7 +69,7 @@ pub struct TrustOptions {
     pub pin_routes: bool,
     /// A pinned (sysid, compid) moves to another link once silent this long on its own.
     pub takeover_after: Duration,
-    /// Minimum time between two impostor warnings (the counters count every frame).
+    /// Minimum time between two warnings of a kind (the counters count every frame).
     pub warn_interval: Duration,
     /// The only senders outside links may send DISTANCE_SENSOR as; empty = anyone.
     pub distance_sensors: Vec<(u8, u8)>,
@@ -129,14 +130,62 @@ pub enum Refusal {
     SensorNotAllowed,
 }
 
-/// An impostor warning to send as STATUSTEXT and log (already rate-limited).
+/// A warning to log and send to the ground stations as STATUSTEXT (already rate-limited).
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct ImpostorAlert {
+pub struct Alert {
+    /// The sender the frame claimed to be.
     pub source: (u8, u8),
-    pub pinned: LinkId,
-    pub claimant: LinkId,
-    /// Impostor frames not warned about since the previous alert.
+    /// The link the refused frame came in on.
+    pub link: LinkId,
+    /// Why it was refused.
+    pub refusal: Refusal,
+    /// Message id of the refused frame.
+    pub msg_id: u32,
+    /// Refusals of the same kind not warned about since the previous alert.
     pub suppressed: u64,
+}
+
+impl Alert {
+    /// The STATUSTEXT line (cut to the message's 50 bytes when sent).
+    pub fn text(&self, link_name: &str) -> String {
+        let (sysid, compid) = self.source;
+        let more =
+            if self.suppressed > 0 { format!(" (+{})", self.suppressed) } else { String::new() };
+        match self.refusal {
+            Refusal::Impostor { .. } => format!("impostor {sysid}/{compid} on {link_name}{more}"),
+            Refusal::CommandNotAllowed | Refusal::SensorNotAllowed => {
+                format!(
+                    "refused {} from {sysid}/{compid} on {link_name}{more}",
+                    message_name(self.msg_id)
+                )
+            }
+        }
+    }
+}
+
+/// The dialect's name of a message id (its number if unknown).
+fn message_name(msg_id: u32) -> String {
+    MavMessage::default_message_from_id(msg_id)
+        .map_or_else(|| format!("msg {msg_id}"), |m| m.message_name().to_string())
+}
+
+/// At most one warning per interval; the others are counted.
+#[derive(Debug, Default)]
+struct WarningLimit {
+    last: Option<Instant>,
+    suppressed: u64,
+}
+
+impl WarningLimit {
+    /// `Some(suppressed since the last warning)` when a warning may go out at `now`.
+    fn admit(&mut self, now: Instant, interval: Duration) -> Option<u64> {
+        if self.last.is_some_and(|at| now.saturating_duration_since(at) < interval) {
+            self.suppressed += 1;
+            return None;
+        }
+        self.last = Some(now);
+        Some(std::mem::take(&mut self.suppressed))
+    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -145,13 +194,14 @@ struct Pin {
     last_heard: Instant,
 }
 
-/// The pins and the warning rate limit.
+/// The pins and the warning rate limits (one per kind: a flood of refused commands cannot hide
+/// an impostor, nor become a STATUSTEXT flood).
 #[derive(Debug, Default)]
 pub(crate) struct Trust {
     options: TrustOptions,
     pins: BTreeMap<(u8, u8), Pin>,
-    last_warning: Option<Instant>,
-    suppressed: u64,
+    impostor_warnings: WarningLimit,
+    refusal_warnings: WarningLimit,
 }
 
 impl Trust {
@@ -223,22 +273,21 @@ impl Trust {
         }
     }
 
-    /// Counts an impostor frame; returns an alert when the rate limit lets one through.
-    pub(crate) fn impostor(
+    /// Counts a refused frame; returns an alert when its kind's rate limit lets one through.
+    pub(crate) fn alert(
         &mut self,
         now: Instant,
-        source: (u8, u8),
-        pinned: LinkId,
-        claimant: LinkId,
-    ) -> Option<ImpostorAlert> {
-        let due = self.last_warning.is_none_or(|at| now - at >= self.options.warn_interval);
-        if !due {
-            self.suppressed += 1;
-            return None;
-        }
-        self.last_warning = Some(now);
-        let suppressed = std::mem::take(&mut self.suppressed);
-        Some(ImpostorAlert { source, pinned, claimant, suppressed })
+        link: LinkId,
+        header: &FrameHeader,
+        refusal: Refusal,
+    ) -> Option<Alert> {
+        let limit = match refusal {
+            Refusal::Impostor { .. } => &mut self.impostor_warnings,
+            Refusal::CommandNotAllowed | Refusal::SensorNotAllowed => &mut self.refusal_warnings,
+        };
+        let suppressed = limit.admit(now, self.options.warn_interval)?;
+        let source = (header.sysid, header.compid);
+        Some(Alert { source, link, refusal, msg_id: header.msg_id, suppressed })
     }
 
     /// The link a source is pinned to, if any.

@@ -223,9 +223,17 @@ impl Mission {
 
     /// Parses and checks mission TOML; `origin` names it in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Self, MissionError> {
-        let mission: Mission = toml::from_str(text).map_err(|e| MissionError::Parse {
-            path: origin.to_string(),
-            message: e.message().to_string(),
+        let mission: Mission = toml::from_str(text).map_err(|e| {
+            // toml's message can span lines (it lists what it expected): keep the first.
+            let first = e.message().lines().next().unwrap_or("invalid TOML");
+            let message = match e.span() {
+                Some(span) => {
+                    let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+                    format!("line {line}: {first}")
+                }
+                None => first.to_string(),
+            };
+            MissionError::Parse { path: origin.to_string(), message }
         })?;
         mission.validate()?;
         Ok(mission)
@@ -456,6 +464,17 @@ cycles = 0.5
             .expect_err("unknown kind");
         assert!(e.to_string().contains("x.toml"), "{e}");
         assert!(matches!(Mission::parse("name = \"e\"", "e"), Err(MissionError::Empty { .. })));
+    }
+
+    #[test]
+    fn a_toml_syntax_error_is_one_line_naming_the_line() {
+        // Found by fuzzing (fuzz/ config_loaders): toml's message for a stray character before a
+        // string spans two lines.
+        let e =
+            Mission::parse("name = \"m\"\nkind =`\"square\"\n", "m.toml").expect_err("bad TOML");
+        let text = e.to_string();
+        assert!(!text.contains('\n'), "{text:?}");
+        assert!(text.starts_with("mission m.toml: line 2: "), "{text}");
     }
 
     #[test]

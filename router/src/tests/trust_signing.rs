@@ -84,20 +84,38 @@ fn an_impostor_heartbeating_as_the_autopilot_does_not_steal_its_route() {
     );
 }
 
+/// `count` rounds `period_ms` apart from 0.1 s, the autopilot heartbeating once a second; `send`
+/// feeds a round's frames (round, time in ms). Returns the router's own STATUSTEXTs and the rest.
+fn rounds(
+    core: &mut RouterCore,
+    autopilot: LinkId,
+    period_ms: u64,
+    count: u64,
+    mut send: impl FnMut(&mut RouterCore, u64, u64),
+) -> (Vec<Transmit>, Vec<Transmit>) {
+    let (mut alerts, mut others) = (Vec::new(), Vec::new());
+    for i in 0..count {
+        let t = 100 + i * period_ms;
+        if (i * period_ms) % 1000 == 0 {
+            core.handle_bytes(ms(t), autopilot, &heartbeat(0, 1, 1), true);
+        }
+        send(core, i, t);
+        let (own, rest): (Vec<_>, Vec<_>) =
+            drain(core).into_iter().partition(|t| t.from == ROUTER_ITSELF);
+        alerts.extend(own);
+        others.extend(rest);
+    }
+    (alerts, others)
+}
+
 #[test]
 fn an_impostor_is_reported_to_ground_stations_once_per_warn_interval() {
     let Net { mut core, autopilot, gcs, sensor } = trusted_net();
     let impostor = core.add_link(link("impostor"));
-    let mut alerts = Vec::new();
     // 25 s of impostor heartbeats at 10 Hz while the autopilot keeps talking.
-    for i in 0..250u64 {
-        let t = 100 + i * 100;
-        if i % 10 == 0 {
-            core.handle_bytes(ms(t), autopilot, &heartbeat(0, 1, 1), true);
-        }
+    let (alerts, _) = rounds(&mut core, autopilot, 100, 250, |core, _, t| {
         core.handle_bytes(ms(t + 1), impostor, &heartbeat(0, 1, 1), true);
-        alerts.extend(drain(&mut core).into_iter().filter(|t| t.from == ROUTER_ITSELF));
-    }
+    });
     // Warnings at 0.1 s, 10.1 s and 20.1 s only (10 s apart), each to the ground-station link.
     assert_eq!(alerts.len(), 3);
     for alert in &alerts {
@@ -172,6 +190,57 @@ fn a_ground_station_link_commands_only_from_its_configured_sysids() {
         core.handle_frame(ms(14), other, &from_255).verdict,
         Verdict::Untrusted(Refusal::CommandNotAllowed)
     );
+}
+
+/// The text of a router STATUSTEXT (severity WARNING).
+fn alert_text(alert: &Transmit) -> String {
+    let frame = Frame::parse(&alert.frame, table()).expect("valid STATUSTEXT");
+    let header = frame.header();
+    assert_eq!((header.msg_id, header.sysid, header.compid), (STATUSTEXT, 1, 191));
+    assert_eq!(frame.payload()[0], 4, "severity WARNING");
+    String::from_utf8_lossy(&frame.payload()[1..]).trim_end_matches('\0').to_string()
+}
+
+#[test]
+fn a_flood_of_refused_commands_is_reported_once_per_warn_interval() {
+    let Net { mut core, autopilot, gcs, .. } = trusted_net();
+    let impostor = core.add_link(link("impostor"));
+    // 25 s of rogue ARMs (sysid 42) at 100 Hz on the ground-station link; one impostor frame at
+    // 12 s, while the refusals are being suppressed.
+    let (alerts, others) = rounds(&mut core, autopilot, 10, 2500, |core, i, t| {
+        let rogue_arm = command(i as u8, (42, 190), (1, 1), MAV_CMD_COMPONENT_ARM_DISARM);
+        core.handle_bytes(ms(t + 1), gcs, &rogue_arm, true);
+        if i == 1190 {
+            core.handle_bytes(ms(t + 2), impostor, &heartbeat(0, 1, 1), true);
+        }
+    });
+    assert!(others.iter().all(|t| t.from != gcs || !t.destinations.contains(&autopilot)));
+    let texts: Vec<String> = alerts.iter().map(alert_text).collect();
+    // Refusals warned at 0.1 s, 10.1 s and 20.1 s (the later two say how many were not), the
+    // impostor at once: its own limit. Each to the ground-station link.
+    assert_eq!(
+        texts,
+        [
+            "refused COMMAND_LONG from 42/190 on gcs",
+            "refused COMMAND_LONG from 42/190 on gcs (+999)",
+            "impostor 1/1 on impostor",
+            "refused COMMAND_LONG from 42/190 on gcs (+999)",
+        ]
+    );
+    assert!(alerts.iter().all(|a| a.destinations == vec![gcs]));
+    assert_eq!(core.counters(gcs).map(|c| c.not_permitted), Some(2500));
+}
+
+#[test]
+fn a_refused_distance_sensor_report_is_reported_to_ground_stations() {
+    let Net { mut core, gcs, .. } = trusted_net();
+    let stranger = core.add_link(link("stranger"));
+    core.handle_bytes(ms(10), stranger, &distance(0, 1, 42, 30), true);
+    let alerts: Vec<Transmit> =
+        drain(&mut core).into_iter().filter(|t| t.from == ROUTER_ITSELF).collect();
+    assert_eq!(alerts.len(), 1);
+    assert_eq!(alert_text(&alerts[0]), "refused DISTANCE_SENSOR from 1/42 on stranger");
+    assert_eq!(alerts[0].destinations, vec![gcs]);
 }
 
 #[test]
