@@ -10,12 +10,16 @@ pymavlink's signing (its setup_signing):
 Every port is a free port on 127.0.0.1, every wait is bounded.
 """
 
-import random
+import os
 
-from pymavlink import mavutil
-from pymavlink.dialects.v20 import common as mavlink
+os.environ.setdefault("MAVLINK20", "1")  # before pymavlink is imported: MAVLink 2 everywhere
 
-from test_router import (
+import random  # noqa: E402
+
+from pymavlink import mavutil  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+
+from test_router import (  # noqa: E402
     AUTOPILOT,
     COMPANION,
     QGC,
@@ -24,6 +28,7 @@ from test_router import (
     free_port,
     heartbeat,
     poll_all,
+    start_router,  # noqa: F401 (the fixture)
     tag_of,
     wait_until,
 )
@@ -114,7 +119,8 @@ def test_signed_links_through_propsonar_run(start_router, tmp_path):
 
         good = signer(key, GCS_LINK_ID)
         plain = mavlink.MAVLink(None, srcSystem=QGC[0], srcComponent=QGC[1])
-        forger = signer(bytes(32), GCS_LINK_ID)
+        # Its own stream (link id): on the good stream its older timestamps would count as replays.
+        forger = signer(bytes(32), 9)
         sent_good, replays = [], []
         for tag in range(1, 31):
             kind = tag % 5
