@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Installs what the test command needs on a fresh Debian machine (idempotent, quiet when all is there).
 # Debian packages: the thumbv7em cross toolchain (rustc-web + rust-web-src, rust-lld via lld-22, objcopy),
-# QEMU for the Cortex-M7 run, libudev for serialport; PyPI: the real MAVLink peers (pymavlink, MAVProxy).
+# QEMU for the Cortex-M7 run, libudev for serialport, ALSA headers for cpal (`propsonar listen` from a
+# sound card), Chromium for the web view's headless test; PyPI: the real MAVLink peers (pymavlink, MAVProxy).
 set -euo pipefail
 
 APT_PACKAGES=(rustc-web cargo-web rust-web-src lld-22 binutils-arm-none-eabi qemu-system-arm
-              libudev-dev pkg-config socat)
+              libudev-dev pkg-config socat libasound2-dev chromium)
 PIP_PACKAGES=(pymavlink MAVProxy pytest)
 
 missing=()

@@ -53,4 +53,10 @@ pub enum WavError {
         /// The encoder's message.
         reason: String,
     },
+    /// A sound card could not be listed, opened or read (feature `cpal`).
+    #[error("sound card: {reason}")]
+    Device {
+        /// What went wrong, in one line.
+        reason: String,
+    },
 }

@@ -1,9 +1,13 @@
 //! propsonar-audio: audio in and out for propsonar. A streaming reader for WAV files and pipes
 //! (every PCM/float container layout, bounded memory whatever the header claims) and for raw
 //! interleaved PCM on stdin; a block-by-block WAV writer. Samples are f32 in [-1, 1], one `Vec`
-//! per channel. Not the acoustics (propsonar-sim) nor the estimator (propsonar-dsp).
+//! per channel. Live input (`live`: pipes with stall detection; `device`: sound cards through cpal,
+//! feature `cpal`) for `propsonar listen`. Not the acoustics (propsonar-sim) nor the estimator (propsonar-dsp).
 
+#[cfg(feature = "cpal")]
+pub mod device;
 mod error;
+pub mod live;
 pub mod pcm;
 pub mod read;
 pub mod write;

@@ -24,6 +24,8 @@ enum Command {
     Run(propsonar::cli::run::Args),
     /// Estimate the wall distance from a two-mic WAV (CSV/JSONL, optional delay-time heatmap).
     Estimate(propsonar::cli::estimate::Args),
+    /// Estimate in real time from a sound card or a pipe; records, MAVLink DISTANCE_SENSOR, web view.
+    Listen(propsonar::cli::listen::Args),
     /// Render a simulated two-mic recording near a wall (WAV + truth sidecar).
     Simulate(propsonar::cli::simulate::Args),
     /// Run the accuracy evaluation on simulated scenes (report, CSV and plots).
@@ -46,6 +48,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Run(args) => propsonar::cli::run::run(args),
         Command::Estimate(args) => propsonar::cli::estimate::run(args),
+        Command::Listen(args) => propsonar::cli::listen::run(args),
         Command::Simulate(args) => propsonar::cli::simulate::run(args),
         Command::Eval(args) => propsonar::cli::eval::run(args),
         Command::Demo(args) => propsonar::cli::demo::run(args),

@@ -6,8 +6,10 @@
 pub mod demo;
 pub mod estimate;
 pub mod eval;
+pub mod listen;
 pub mod manual;
 pub mod mission;
+pub mod pipeline;
 pub mod run;
 pub mod simulate;
 pub mod sitl;
