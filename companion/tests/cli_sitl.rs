@@ -71,6 +71,7 @@ fn args(drop_windows: &[&str]) -> Args {
         sensor_stalls: Vec::new(),
         outliers: None,
         fault_seed: None,
+        web: None,
     }
 }
 

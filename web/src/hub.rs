@@ -1,9 +1,10 @@
 //! The hub between whatever makes updates (the estimator, the MAVLink tap, the link poller) and
 //! the browsers: `publish` never waits. Each update is serialised once and broadcast on a bounded
 //! queue; a browser that falls behind loses its own oldest updates (counted), never stalls the
-//! publisher. The latest update of each kind is kept so a page that connects late is current at once.
+//! publisher. The latest update of each kind, and the last [`HISTORY_LEN`] estimates and heatmap
+//! rows, are kept so a page that connects late is current at once with its heatmap filled.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
@@ -13,6 +14,8 @@ use tokio::sync::broadcast;
 /// Updates queued per browser before its oldest are dropped (about 10 s of estimates at 20 Hz
 /// plus their series).
 pub const CLIENT_QUEUE_LEN: usize = 512;
+/// Estimates and heatmap rows a new page gets (the page's 600 columns, with their estimates).
+pub const HISTORY_LEN: usize = 1200;
 
 /// One link's counters as the page shows them.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -28,8 +31,8 @@ pub struct LinkRow {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum Update {
-    /// What is being shown (a title) and the distance range of the estimator.
-    Source { name: String, min_distance_m: f64, max_distance_m: f64 },
+    /// What is being shown (the page's title).
+    Source { name: String },
     /// The latest estimate.
     Estimate { time_s: f64, distance_m: f64, delay_s: f64, quality: u8, detected: bool },
     /// One delay series for the heatmap: `levels[j]` (0..=255, scaled to the row's max) covers
@@ -44,6 +47,11 @@ pub enum Update {
 }
 
 impl Update {
+    /// Estimates and rows make the heatmap's history; the other kinds only matter as their latest.
+    fn is_history(&self) -> bool {
+        matches!(self, Update::Estimate { .. } | Update::Series { .. })
+    }
+
     fn kind(&self) -> &'static str {
         match self {
             Update::Source { .. } => "source",
@@ -72,8 +80,15 @@ pub fn row_levels(values: &[f32]) -> Vec<u8> {
 #[derive(Debug, Clone)]
 pub struct Hub {
     tx: broadcast::Sender<Arc<str>>,
-    latest: Arc<Mutex<BTreeMap<&'static str, Arc<str>>>>,
+    kept: Arc<Mutex<Kept>>,
     lagged: Arc<AtomicU64>,
+}
+
+/// What a page that connects now is sent first.
+#[derive(Debug, Default)]
+struct Kept {
+    latest: BTreeMap<&'static str, Arc<str>>,
+    history: VecDeque<Arc<str>>,
 }
 
 impl Default for Hub {
@@ -85,23 +100,34 @@ impl Default for Hub {
 impl Hub {
     pub fn new() -> Self {
         let (tx, _) = broadcast::channel(CLIENT_QUEUE_LEN);
-        Self { tx, latest: Arc::default(), lagged: Arc::default() }
+        Self { tx, kept: Arc::default(), lagged: Arc::default() }
     }
 
     /// Sends `update` to every connected page without waiting.
     pub fn publish(&self, update: &Update) {
         let Ok(json) = serde_json::to_string(update) else { return };
         let json: Arc<str> = json.into();
-        if let Ok(mut latest) = self.latest.lock() {
-            latest.insert(update.kind(), Arc::clone(&json));
+        if let Ok(mut kept) = self.kept.lock() {
+            if update.is_history() {
+                if kept.history.len() == HISTORY_LEN {
+                    kept.history.pop_front();
+                }
+                kept.history.push_back(Arc::clone(&json));
+            } else {
+                kept.latest.insert(update.kind(), Arc::clone(&json));
+            }
         }
         // No page connected is not an error.
         let _ = self.tx.send(json);
     }
 
-    /// The latest update of every kind (what a page gets when it connects).
+    /// What a page gets when it connects: the latest update of every kind, then the recent
+    /// estimates and rows in the order they were made.
     pub fn snapshot(&self) -> Vec<Arc<str>> {
-        self.latest.lock().map(|l| l.values().cloned().collect()).unwrap_or_default()
+        self.kept
+            .lock()
+            .map(|k| k.latest.values().chain(k.history.iter()).cloned().collect())
+            .unwrap_or_default()
     }
 
     /// A new page's queue.
@@ -146,9 +172,11 @@ mod tests {
             }
             other => panic!("expected a lag, got {other:?}"),
         }
+        // a new page gets the recent history, bounded, newest last
         let snapshot = hub.snapshot();
-        assert_eq!(snapshot.len(), 1, "one kind so far");
-        assert!(snapshot[0].contains(&format!("\"distance_m\":{}", CLIENT_QUEUE_LEN * 3 - 1)));
+        assert_eq!(snapshot.len(), HISTORY_LEN);
+        let newest = snapshot.last().expect("newest");
+        assert!(newest.contains(&format!("\"distance_m\":{}", CLIENT_QUEUE_LEN * 3 - 1)));
     }
 
     #[test]

@@ -19,14 +19,27 @@ const MAX_SERIES_ELEMENTS: usize = 4096;
 #[derive(Debug, Default)]
 pub struct MavlinkView {
     assembler: Box<DelaySeriesAssembler<MAX_SERIES_ELEMENTS>>,
+    /// Leave estimates and rows to another publisher (one that sees the estimator itself).
+    controller_only: bool,
 }
 
 impl MavlinkView {
+    /// A view of everything: estimates, rows and the autopilot's state.
+    pub fn all() -> Self {
+        Self::default()
+    }
+
+    /// A view of the autopilot's state only.
+    pub fn controller_only() -> Self {
+        Self { controller_only: true, ..Self::default() }
+    }
+
     /// The update one decoded message makes, if any.
     pub fn on_message(&mut self, message: &MavMessage) -> Option<Update> {
         match message {
             MavMessage::DISTANCE_SENSOR(d)
-                if d.mavtype == MavDistanceSensor::MAV_DISTANCE_SENSOR_ULTRASOUND =>
+                if !self.controller_only
+                    && d.mavtype == MavDistanceSensor::MAV_DISTANCE_SENSOR_ULTRASOUND =>
             {
                 Some(Update::Estimate {
                     time_s: f64::from(d.time_boot_ms) / 1000.0,
@@ -36,7 +49,7 @@ impl MavlinkView {
                     detected: d.current_distance <= d.max_distance,
                 })
             }
-            MavMessage::PROPSONAR_DELAY_SERIES(s) => {
+            MavMessage::PROPSONAR_DELAY_SERIES(s) if !self.controller_only => {
                 let complete = self.assembler.push(s).ok()?;
                 let fs = f64::from(s.sample_rate_hz.max(1));
                 complete.then(|| Update::Series {
@@ -63,10 +76,9 @@ impl MavlinkView {
     }
 }
 
-/// Publishes what arrives on `link` until the router closes it.
-pub async fn tap(hub: Hub, mut link: InternalLink) {
+/// Publishes what `view` makes of the frames arriving on `link` until the router closes it.
+pub async fn tap(hub: Hub, mut link: InternalLink, mut view: MavlinkView) {
     let mut decoder: Decoder<MavMessage> = Decoder::new();
-    let mut view = MavlinkView::default();
     while let Some(frame) = link.rx.recv().await {
         for decoded in decoder.feed(&frame).flatten() {
             if let Some(update) = view.on_message(&decoded.message) {

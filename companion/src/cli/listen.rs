@@ -17,6 +17,7 @@ use propsonar_dialect::DistanceSensorConfig;
 use propsonar_web::{Hub, Update};
 
 use super::pipeline::{load_dsp_geometry, EstimatorArgs, Pipeline, RecordWriter};
+use super::web::RowLags;
 use super::{parse_links, CliError};
 use telemetry::{InputHealth, SensorTelemetry};
 
@@ -26,8 +27,6 @@ const PIPE_BLOCK_FRAMES: usize = 1024;
 const MAX_DURATION_S: f64 = 30.0 * 86_400.0;
 /// Most delay series per second `--series-rate` accepts (the firmware's PSN_DS_RATE range).
 const MAX_SERIES_RATE_HZ: f64 = 50.0;
-/// How often the web view's link counters are refreshed.
-const WEB_LINKS_PERIOD: Duration = Duration::from_secs(1);
 /// Seconds of audio between the web view's input counters.
 const COUNTERS_PERIOD_S: f64 = 0.5;
 /// Web view rows per second at most (the page draws one column per row).
@@ -226,7 +225,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             Chunk::End => break,
         }
         let audio_s = stats.frames_in as f64 / fs;
-        if let Some(hub) = outputs.hub.as_ref().filter(|_| audio_s >= next_counters_s) {
+        if let Some(hub) = outputs.hub().filter(|_| audio_s >= next_counters_s) {
             hub.publish(&stats.counters_update());
             next_counters_s = audio_s + COUNTERS_PERIOD_S;
         }
@@ -236,6 +235,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
         {
             break;
         }
+    }
+    if let Some(hub) = outputs.hub() {
+        hub.publish(&stats.counters_update());
     }
     if let Some(Err(err)) = records.map(RecordWriter::finish) {
         failure.get_or_insert(err);
@@ -315,19 +317,10 @@ struct Outputs {
     router: Option<propsonar_router::Router>,
     /// Frames towards the router; None without `--link`.
     tx: Option<tokio::sync::mpsc::Sender<Vec<u8>>>,
-    hub: Option<Hub>,
-    web_task: Option<tokio::task::JoinHandle<()>>,
-    web_rows: WebRows,
+    web: Option<super::web::WebView>,
+    web_rows: RowLags,
     /// Ctrl-C (or the router going away) ends the run.
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
-}
-
-/// The part of the delay series the web view draws: the lags of the distance range.
-#[derive(Debug, Clone, Copy)]
-struct WebRows {
-    first_lag: usize,
-    end_lag: usize,
-    sample_rate_hz: f64,
 }
 
 impl Outputs {
@@ -352,53 +345,31 @@ impl Outputs {
                 stop_on_ctrl_c.store(true, std::sync::atomic::Ordering::Relaxed);
             }
         });
-        let fs = f64::from(config.sample_rate_hz);
-        let lag = |d: f32| f64::from(geometry.echo_delay_s(d)) * fs;
-        let web_rows = WebRows {
-            first_lag: lag(config.min_distance_m).floor().max(0.0) as usize,
-            end_lag: (lag(config.max_distance_m).ceil() as usize + 2).min(config.frame_len),
-            sample_rate_hz: fs,
-        };
-        let mut outputs =
-            Outputs { runtime, router: None, tx: None, hub: None, web_task: None, web_rows, stop };
+        let web_rows = RowLags::new(config, geometry);
+        let mut outputs = Outputs { runtime, router: None, tx: None, web: None, web_rows, stop };
         if specs.is_empty() && web.is_none() {
             return Ok(outputs);
         }
         let has_links = !specs.is_empty();
-        let source = Update::Source {
-            name: name.to_string(),
-            min_distance_m: f64::from(config.min_distance_m),
-            max_distance_m: f64::from(config.max_distance_m),
-        };
+        let source = Update::Source { name: name.to_string() };
         let started = outputs.runtime.block_on(async {
             let (router, internal) = super::router_with_internal_link(specs, "listen").await?;
             let propsonar_router::InternalLink { tx, mut rx, .. } = internal;
             // Frames routed to the sensor (requests from a ground station) are not served.
             tokio::spawn(async move { while rx.recv().await.is_some() {} });
-            let mut web_view = None;
-            if let Some(addr) = web {
-                let listener = propsonar_web::bind(addr)
-                    .await
-                    .map_err(|e| CliError::input(format!("--web {addr}: {e}")))?;
-                let hub = Hub::new();
-                hub.publish(&source);
-                let task = propsonar_web::serve(listener, hub.clone());
-                tokio::spawn(propsonar_web::tap::poll_links(
-                    hub.clone(),
-                    router.handle(),
-                    WEB_LINKS_PERIOD,
-                ));
-                web_view = Some((hub, task));
-            }
+            let web_view = match web {
+                Some(addr) => {
+                    let handle = router.handle();
+                    Some(super::web::start(addr, &handle, Hub::new(), source, None).await?)
+                }
+                None => None,
+            };
             Ok::<_, CliError>((router, tx, web_view))
         })?;
         let (router, tx, web_view) = started;
         outputs.router = Some(router);
         outputs.tx = has_links.then_some(tx);
-        if let Some((hub, task)) = web_view {
-            outputs.hub = Some(hub);
-            outputs.web_task = Some(task);
-        }
+        outputs.web = web_view;
         Ok(outputs)
     }
 
@@ -421,7 +392,7 @@ impl Outputs {
         estimator: &propsonar_dsp::Estimator<propsonar_dsp::RustFft>,
         with_row: bool,
     ) {
-        let Some(hub) = &self.hub else { return };
+        let Some(hub) = self.hub() else { return };
         let est = &e.estimate;
         hub.publish(&Update::Estimate {
             time_s: e.time_s,
@@ -431,16 +402,12 @@ impl Outputs {
             detected: est.detected,
         });
         if with_row {
-            let r = self.web_rows;
-            let series = estimator.delay_series();
-            let rows = &series[r.first_lag.min(series.len())..r.end_lag.min(series.len())];
-            hub.publish(&Update::Series {
-                time_s: e.time_s,
-                first_delay_s: r.first_lag as f64 / r.sample_rate_hz,
-                delay_step_s: 1.0 / r.sample_rate_hz,
-                levels: propsonar_web::row_levels(rows),
-            });
+            hub.publish(&self.web_rows.row(e.time_s, estimator.delay_series()));
         }
+    }
+
+    fn hub(&self) -> Option<&Hub> {
+        self.web.as_ref().map(|w| &w.hub)
     }
 
     /// Ctrl-C was pressed or the router is gone.
@@ -450,18 +417,15 @@ impl Outputs {
 
     /// Closes the links (the router logs its final counters) and the web view.
     fn stop(self) {
-        let Outputs { runtime, router, tx, hub, web_task, .. } = self;
+        let Outputs { runtime, router, tx, web, .. } = self;
         drop(tx);
         runtime.block_on(async {
             if let Some(router) = router {
                 router.shutdown().await;
             }
         });
-        if let (Some(hub), Some(task)) = (hub, web_task) {
-            if hub.lagged() > 0 {
-                tracing::info!("web view: {} updates dropped for slow pages", hub.lagged());
-            }
-            task.abort();
+        if let Some(web) = web {
+            web.stop();
         }
         runtime.shutdown_timeout(Duration::from_secs(1));
     }

@@ -13,6 +13,7 @@ pub mod pipeline;
 pub mod run;
 pub mod simulate;
 pub mod sitl;
+mod web;
 
 use propsonar_router::link::LinkSpec;
 use std::ffi::OsStr;

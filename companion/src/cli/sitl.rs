@@ -2,10 +2,12 @@
 //! rangefinder and acoustic sensor, on links, in real time (QGroundControl or MAVProxy can watch);
 //! or with `--sensor-only` the simulated sensor alone, following a real autopilot.
 
+use std::net::SocketAddr;
 use std::time::Duration;
 
 use propsonar_dsp::Method;
 
+use super::web::TappedSensor;
 use super::{parse_links, CliError};
 use propsonar_autopilot::modes::Flavour;
 use propsonar_router::node::fault::{FaultyNode, LinkFault};
@@ -17,6 +19,8 @@ use propsonar_sitl::sensor::{RangefinderSensor, WallSensor};
 use propsonar_sitl::sensor_fault::{FaultySensor, SensorFaultPlan};
 use propsonar_sitl::vehicle::{Vehicle, VehicleParams};
 use propsonar_sitl::world::{ACOUSTIC_COMPONENT_ID, RANGEFINDER_COMPONENT_ID};
+use propsonar_web::tap::MavlinkView;
+use propsonar_web::{Hub, Update};
 
 /// Longest sleep of the driver between the nodes' timers (their step is 5 ms anyway).
 const MAX_IDLE: Duration = propsonar_sitl::nodes::SIM_STEP;
@@ -84,6 +88,10 @@ pub struct Args {
     /// Seed of the injected faults (default: --seed).
     #[arg(long)]
     pub fault_seed: Option<u64>,
+    /// Serve the live web view at this address (e.g. 127.0.0.1:8080): the acoustic sensor's
+    /// distance and delay-time heatmap, the mock autopilot's state, the link counters.
+    #[arg(long, value_name = "ADDR")]
+    pub web: Option<SocketAddr>,
 }
 
 /// The faults asked for on the command line, validated.
@@ -151,7 +159,7 @@ fn parse_probability(flag: &str, value: Option<f64>) -> Result<f64, CliError> {
     }
 }
 
-fn sensors(args: &Args, faults: &Faults) -> Result<Vec<SensorSlot>, CliError> {
+fn sensors(args: &Args, faults: &Faults, hub: Option<&Hub>) -> Result<Vec<SensorSlot>, CliError> {
     let mut out = Vec::new();
     if args.rangefinder {
         out.push(SensorSlot::new(
@@ -172,7 +180,10 @@ fn sensors(args: &Args, faults: &Faults) -> Result<Vec<SensorSlot>, CliError> {
             AcousticSensor::new(m, &AcousticNoise::default(), args.seed)
                 .map_err(|e| CliError::Runtime(e.into()))?,
         );
-        let sensor = faults.wrap_sensor(sensor, u64::from(ACOUSTIC_COMPONENT_ID));
+        let mut sensor = faults.wrap_sensor(sensor, u64::from(ACOUSTIC_COMPONENT_ID));
+        if let Some(hub) = hub {
+            sensor = Box::new(TappedSensor::new(sensor, hub.clone()));
+        }
         out.push(SensorSlot::new(sensor, ACOUSTIC_COMPONENT_ID));
     }
     Ok(out)
@@ -182,7 +193,7 @@ fn sensors(args: &Args, faults: &Faults) -> Result<Vec<SensorSlot>, CliError> {
 /// drive it on virtual time).
 pub fn node(args: &Args) -> Result<Box<dyn Node>, CliError> {
     let faults = check(args)?;
-    build(args, &faults)
+    build(args, &faults, None)
 }
 
 /// Checks the flags (exit 2 with a one-line error) and returns the faults asked for.
@@ -215,8 +226,8 @@ fn with_link_fault<N: Node + 'static>(node: N, fault: Option<LinkFault>) -> Box<
     }
 }
 
-fn build(args: &Args, faults: &Faults) -> Result<Box<dyn Node>, CliError> {
-    let slots = sensors(args, faults)?;
+fn build(args: &Args, faults: &Faults, hub: Option<&Hub>) -> Result<Box<dyn Node>, CliError> {
+    let slots = sensors(args, faults, hub)?;
     Ok(if args.sensor_only {
         let node = SensorOnlyNode::new(slots, args.wall_north).following(args.sysid);
         with_link_fault(node, faults.link())
@@ -242,7 +253,8 @@ fn build(args: &Args, faults: &Faults) -> Result<Box<dyn Node>, CliError> {
 pub fn run(args: Args) -> Result<(), CliError> {
     let faults = check(&args)?;
     let specs = parse_links(&args.links)?;
-    let mut component = build(&args, &faults)?;
+    let hub = args.web.map(|_| Hub::new());
+    let mut component = build(&args, &faults, hub.as_ref())?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -250,6 +262,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .map_err(|e| CliError::Runtime(e.into()))?;
     runtime.block_on(async {
         let (router, mut internal) = super::router_with_internal_link(specs, "sitl").await?;
+        let web = match (args.web, hub) {
+            (Some(addr), Some(hub)) => {
+                let source = Update::Source {
+                    name: format!("sitl ({}, wall {} m north)", args.autopilot, args.wall_north),
+                };
+                let tap = Some(MavlinkView::controller_only());
+                Some(super::web::start(addr, &router.handle(), hub, source, tap).await?)
+            }
+            _ => None,
+        };
         if args.sensor_only {
             // the flavour is the followed autopilot's, logged when its HEARTBEAT arrives
             tracing::info!(follow_system_id = args.sysid, "sitl running: sensor only");
@@ -264,6 +286,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
         )
         .await;
         tracing::info!(?end, "sitl stopped");
+        if let Some(web) = web {
+            web.stop();
+        }
         router.shutdown().await;
         Ok(())
     })

@@ -1,0 +1,72 @@
+"""The live web view in headless Chromium: the page served by `propsonar listen --web` and
+`propsonar sitl --web` must show the simulated sensor's distance, pushed over its websocket.
+Skips, saying why, only where Debian's chromium is not installed (scripts/install-deps.sh
+installs it). Every wait is bounded; nothing sleeps.
+"""
+
+import os
+import signal
+import subprocess
+
+import pytest
+
+from conftest import run
+from webview import Lines, ListeningSensor, chromium, chromium_available, free_tcp_port, shown
+
+pytestmark = pytest.mark.skipif(
+    not chromium_available(),
+    reason="headless Chromium not found (/usr/bin/chromium; apt-get install chromium, or set CHROMIUM)",
+)
+
+DISTANCE_M = 0.4
+# Page loads tried while the simulated vehicle's sensor settles (each is bounded by Chromium's own
+# virtual-time budget and timeout).
+SITL_ATTEMPTS = 5
+
+
+def test_the_page_of_listen_shows_the_piped_recordings_distance(propsonar_bin, tmp_path):
+    wav = tmp_path / "s.wav"
+    run([propsonar_bin, "simulate", "--distance", DISTANCE_M, "--duration", "3", "--out", wav])
+    port = free_tcp_port()
+    sensor = ListeningSensor(propsonar_bin, wav, port)
+    try:
+        sensor.wait_for_time(2.9)
+        dom = chromium(f"http://127.0.0.1:{port}/", "--dump-dom")
+    finally:
+        code = sensor.close()
+    assert shown(dom, "status") == "live", dom[-3000:]
+    distance = shown(dom, "distance")
+    assert distance is not None and abs(float(distance) - DISTANCE_M) < 0.02, distance
+    assert shown(dom, "detected") == "wall detected"
+    assert int(shown(dom, "quality")) > 50
+    assert code == 0, sensor.log.seen
+
+
+def test_the_page_of_sitl_shows_the_simulated_sensor_and_the_autopilot(propsonar_bin):
+    port = free_tcp_port()
+    env = dict(os.environ, RUST_LOG="info", NO_COLOR="1")
+    proc = subprocess.Popen(
+        [
+            str(propsonar_bin), "sitl", "--link", f"udp-server:127.0.0.1:{free_tcp_port()}",
+            "--web", f"127.0.0.1:{port}", "--start-distance", "0.3", "--duration", "120",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        env=env,
+    )
+    log = Lines(proc.stderr)
+    try:
+        log.wait_for(lambda l: "web view at" in l)
+        for _ in range(SITL_ATTEMPTS):
+            dom = chromium(f"http://127.0.0.1:{port}/", "--dump-dom")
+            if shown(dom, "detected") == "wall detected":
+                break
+    finally:
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=30)
+    assert shown(dom, "source").startswith("sitl (ardupilot"), dom[-3000:]
+    distance = float(shown(dom, "distance"))
+    assert abs(distance - 0.3) < 0.03, distance
+    assert "disarmed" in shown(dom, "controller")
+    assert "<td>sitl</td>" in dom, "the link counters are shown"
+    assert code == 0, log.seen[-20:]
