@@ -70,3 +70,38 @@ def test_the_page_of_sitl_shows_the_simulated_sensor_and_the_autopilot(propsonar
     assert "disarmed" in shown(dom, "controller")
     assert "<td>sitl</td>" in dom, "the link counters are shown"
     assert code == 0, log.seen[-20:]
+
+
+def test_the_page_of_run_shows_a_sensor_routed_to_it(propsonar_bin, tmp_path):
+    """`run --web` takes everything from the routed MAVLink: the DISTANCE_SENSOR and
+    PROPSONAR_DELAY_SERIES that `listen` sends it over UDP, and the link counters."""
+    wav = tmp_path / "s.wav"
+    run([propsonar_bin, "simulate", "--distance", DISTANCE_M, "--duration", "3", "--out", wav])
+    udp, run_web = free_tcp_port(), free_tcp_port()
+    env = dict(os.environ, RUST_LOG="info", NO_COLOR="1")
+    router = subprocess.Popen(
+        [str(propsonar_bin), "run", "--link", f"udp-server:127.0.0.1:{udp}", "--web",
+         f"127.0.0.1:{run_web}", "--no-heartbeat"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        env=env,
+    )
+    log = Lines(router.stderr)
+    try:
+        log.wait_for(lambda l: "web view at" in l)
+        sensor = ListeningSensor(
+            propsonar_bin, wav, free_tcp_port(), ["--link", f"udp-client:127.0.0.1:{udp}"]
+        )
+        try:
+            sensor.wait_for_time(2.9)
+            dom = chromium(f"http://127.0.0.1:{run_web}/", "--dump-dom")
+        finally:
+            sensor.close()
+    finally:
+        router.send_signal(signal.SIGTERM)
+        code = router.wait(timeout=30)
+    distance = shown(dom, "distance")
+    assert distance is not None and abs(float(distance) - DISTANCE_M) <= 0.02, dom[-3000:]
+    assert shown(dom, "source") == "propsonar run"
+    assert "<td>udp-server" in dom, "the router's links are listed"
+    assert code == 0, log.seen[-20:]

@@ -105,12 +105,12 @@ class ListeningSensor:
     """`propsonar listen -` on raw PCM with the web view, stdin held open after the audio so the
     page can be loaded once every estimate is out (the records on stdout say when)."""
 
-    def __init__(self, binary: Path, wav: Path, port: int):
+    def __init__(self, binary: Path, wav: Path, port: int, extra=()):
         env = dict(os.environ, RUST_LOG="warn", NO_COLOR="1")
         self.proc = subprocess.Popen(
             [
                 str(binary), "listen", "-", "--sample-format", "s16le", "--channels", "2",
-                "--rate", "44100", "--web", f"127.0.0.1:{port}",
+                "--rate", "44100", "--web", f"127.0.0.1:{port}", *extra,
             ],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,

@@ -46,6 +46,10 @@ pub struct Args {
     /// Stop after this many seconds (default: run until Ctrl-C or SIGTERM).
     #[arg(long, value_name = "S")]
     pub duration_s: Option<f64>,
+    /// Serve the live web view at this address (e.g. 127.0.0.1:8080): the sensor's DISTANCE_SENSOR
+    /// and delay series, the autopilot's state and every link's counters, from the routed MAVLink.
+    #[arg(long, value_name = "ADDR")]
+    pub web: Option<std::net::SocketAddr>,
 }
 
 /// Config file + command line, checked: everything `serve` needs.
@@ -187,6 +191,7 @@ pub async fn wait_for_stop(duration: Option<Duration>) -> Result<(), CliError> {
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
+    let web = args.web;
     let plan = plan(args)?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(WORKER_THREADS)
@@ -195,7 +200,27 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .map_err(|e| CliError::Runtime(e.into()))?;
     runtime.block_on(async {
         let running = start(&plan).await?;
+        let web_view = match web {
+            Some(addr) => {
+                let source = propsonar_web::Update::Source { name: "propsonar run".into() };
+                let view = Some(propsonar_web::tap::MavlinkView::all());
+                let handle = running.router.handle();
+                match super::web::start(addr, &handle, propsonar_web::Hub::new(), source, view)
+                    .await
+                {
+                    Ok(w) => Some(w),
+                    Err(e) => {
+                        running.shutdown().await;
+                        return Err(e);
+                    }
+                }
+            }
+            None => None,
+        };
         let stopped = wait_for_stop(plan.duration).await;
+        if let Some(w) = web_view {
+            w.stop();
+        }
         running.shutdown().await;
         stopped
     })
@@ -216,6 +241,7 @@ mod tests {
             dedup_ms: None,
             status_interval_s: None,
             duration_s: None,
+            web: None,
         }
     }
 
