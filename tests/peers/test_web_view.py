@@ -24,6 +24,22 @@ DISTANCE_M = 0.4
 SITL_ATTEMPTS = 5
 
 
+def serving_web_view(binary, *args):
+    """The binary running with args, once its log says the web view is up; its log lines."""
+    env = dict(os.environ, RUST_LOG="info", NO_COLOR="1")
+    proc = subprocess.Popen(
+        [str(binary), *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env
+    )
+    log = Lines(proc.stderr)
+    try:
+        log.wait_for(lambda l: "web view at" in l)
+    except BaseException:
+        proc.kill()
+        proc.wait(timeout=30)
+        raise
+    return proc, log
+
+
 def test_the_page_of_listen_shows_the_piped_recordings_distance(propsonar_bin, tmp_path):
     wav = tmp_path / "s.wav"
     run([propsonar_bin, "simulate", "--distance", DISTANCE_M, "--duration", "3", "--out", wav])
@@ -44,19 +60,11 @@ def test_the_page_of_listen_shows_the_piped_recordings_distance(propsonar_bin, t
 
 def test_the_page_of_sitl_shows_the_simulated_sensor_and_the_autopilot(propsonar_bin):
     port = free_tcp_port()
-    env = dict(os.environ, RUST_LOG="info", NO_COLOR="1")
-    proc = subprocess.Popen(
-        [
-            str(propsonar_bin), "sitl", "--link", f"udp-server:127.0.0.1:{free_tcp_port()}",
-            "--web", f"127.0.0.1:{port}", "--start-distance", "0.3", "--duration", "120",
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        env=env,
+    proc, log = serving_web_view(
+        propsonar_bin, "sitl", "--link", f"udp-server:127.0.0.1:{free_tcp_port()}",
+        "--web", f"127.0.0.1:{port}", "--start-distance", "0.3", "--duration", "120",
     )
-    log = Lines(proc.stderr)
     try:
-        log.wait_for(lambda l: "web view at" in l)
         for _ in range(SITL_ATTEMPTS):
             dom = chromium(f"http://127.0.0.1:{port}/", "--dump-dom")
             if shown(dom, "detected") == "wall detected":
@@ -78,17 +86,11 @@ def test_the_page_of_run_shows_a_sensor_routed_to_it(propsonar_bin, tmp_path):
     wav = tmp_path / "s.wav"
     run([propsonar_bin, "simulate", "--distance", DISTANCE_M, "--duration", "3", "--out", wav])
     udp, run_web = free_tcp_port(), free_tcp_port()
-    env = dict(os.environ, RUST_LOG="info", NO_COLOR="1")
-    router = subprocess.Popen(
-        [str(propsonar_bin), "run", "--link", f"udp-server:127.0.0.1:{udp}", "--web",
-         f"127.0.0.1:{run_web}", "--no-heartbeat"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        env=env,
+    router, log = serving_web_view(
+        propsonar_bin, "run", "--link", f"udp-server:127.0.0.1:{udp}", "--web",
+        f"127.0.0.1:{run_web}", "--no-heartbeat",
     )
-    log = Lines(router.stderr)
     try:
-        log.wait_for(lambda l: "web view at" in l)
         sensor = ListeningSensor(
             propsonar_bin, wav, free_tcp_port(), ["--link", f"udp-client:127.0.0.1:{udp}"]
         )
