@@ -10,10 +10,12 @@ use propsonar_dsp::geometry_file::load_geometry;
 use propsonar_sim::scene::{PropellerSound, Scene, DEFAULT_SAMPLE_RATE_HZ};
 use propsonar_sim::{Motion, Simulator, VehicleGeometry};
 
-use crate::cli::CliError;
+use crate::cli::{progress_bar, show_progress, CliError};
 use propsonar_eval::accuracy::conditions::{apply_noise_spec, parse_sound};
 use propsonar_eval::accuracy::truth::{truth_path_for, Truth};
 
+/// Files longer than this (s of audio) show a progress bar when stderr is a terminal.
+const PROGRESS_MIN_DURATION_S: f64 = 60.0;
 /// Samples rendered per block.
 const BLOCK: usize = 4096;
 /// Longest file `simulate` writes (s): an hour of stereo f32 at 44.1 kHz is 1.3 GB.
@@ -180,6 +182,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let mut block = vec![vec![0f32; BLOCK]; sim.channels()];
     let mut peak = 0f32;
     let mut done = 0;
+    let bar = (args.duration >= PROGRESS_MIN_DURATION_S).then(progress_bar).flatten();
     while done < total {
         let n = BLOCK.min(total - done);
         for b in &mut block {
@@ -190,6 +193,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
         peak = block.iter().flatten().fold(peak, |m, &v| m.max(v.abs()));
         wav.write_block(&block).map_err(|e| CliError::Runtime(e.into()))?;
         done += n;
+        show_progress(bar.as_ref(), done as f64 / total as f64, "");
+    }
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
     }
     wav.finalize().map_err(|e| CliError::Runtime(e.into()))?;
     if peak > 1.0 && args.format != SampleFormat::Float32 {
