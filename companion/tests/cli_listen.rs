@@ -177,6 +177,9 @@ fn bad_flags_and_bad_input_exit_2_with_one_line() {
     let wav_dir = tempfile::tempdir().expect("tempdir");
     let not_wav = b"this is not audio at all, just text".repeat(100);
     let short_wav = simulate(wav_dir.path(), "1");
+    // a port that is taken: --web cannot bind it
+    let busy = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+    let busy_addr = busy.local_addr().expect("addr").to_string();
     for (args, input, needle) in [
         (&["listen", "s.wav"][..], &b""[..], "propsonar estimate"),
         (&["listen", "-", "--channels", "2"], &b""[..], "--sample-format"),
@@ -188,6 +191,12 @@ fn bad_flags_and_bad_input_exit_2_with_one_line() {
         (&["listen", "-", "--no-records"], &b""[..], "no output"),
         (&["listen", "-", "--channels", "1"], &b""[..], "--channels"),
         (&["listen", "-", "--web", "localhost"], &b""[..], "--web"),
+        (&["listen", "-", "--web", &busy_addr], &short_wav[..], "--web"),
+        (
+            &["listen", "-", "--link", &format!("tcp-server:{busy_addr}")],
+            &short_wav[..],
+            "cannot listen",
+        ),
         (&["listen", "-", "--frame-len", "1000"], &short_wav[..], "frame"),
     ] {
         let out = run_with_stdin(args, input);

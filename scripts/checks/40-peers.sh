@@ -4,6 +4,8 @@
 # builds them (test profile, opt-level 2, the same feature set): after 20-cargo-test this compiles
 # nothing, where a separate `cargo build` (other features) or a release build would compile the
 # whole workspace again. Exports PROPSONAR_BIN and PROPSONAR_DIALECT_FRAMES.
+# test_listen.py runs `propsonar listen -` against pymavlink; test_web_view.py loads the web view in
+# headless Chromium (skipped, saying so, only where /usr/bin/chromium is missing).
 # pytest exit code 5 (no tests collected) fails the check too.
 set -euo pipefail
 cd "$(dirname "$0")/../.."

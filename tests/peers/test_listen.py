@@ -53,8 +53,11 @@ def test_pymavlink_receives_the_distance_sensor_of_a_piped_recording(
     assert proc.returncode == 0, stderr
     assert "listen: <stdin>: 4.00 s of audio" in stderr and "0 dropouts" in stderr, stderr
     done.set()
+    # wake the reader blocked in recvfrom with an empty datagram, then let it see `done`
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as waker:
+        waker.sendto(b"", ("127.0.0.1", port))
+    reader.join(timeout=TIMEOUT_S)
     rx.close()
-    reader.join(timeout=5)
 
     mav = propsonar_mavlink.MAVLink(None)
     msgs = mav.parse_buffer(bytes(received)) or []
