@@ -27,6 +27,10 @@ const PIPE_BLOCK_FRAMES: usize = 1024;
 const MAX_DURATION_S: f64 = 30.0 * 86_400.0;
 /// Most delay series per second `--series-rate` accepts (the firmware's PSN_DS_RATE range).
 const MAX_SERIES_RATE_HZ: f64 = 50.0;
+/// Dropouts logged one by one before the log is limited to one line per period.
+const DROPOUT_LOG_BURST: u32 = 10;
+/// Seconds of audio between dropout log lines once the burst is used (the counts stay exact).
+const DROPOUT_LOG_PERIOD_S: f64 = 5.0;
 /// Seconds of audio between the web view's input counters.
 const COUNTERS_PERIOD_S: f64 = 0.5;
 /// Web view rows per second at most (the page draws one column per row).
@@ -199,6 +203,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let fs = f64::from(source.sample_rate_hz());
     let mut failure: Option<CliError> = None;
     let mut next_counters_s = 0.0;
+    let mut dropout_log = RateLimit::new(DROPOUT_LOG_BURST, DROPOUT_LOG_PERIOD_S);
     loop {
         match source.next().map_err(CliError::input)? {
             Chunk::Audio(block) => {
@@ -218,7 +223,20 @@ pub fn run(args: Args) -> Result<(), CliError> {
             Chunk::Dropout(d) => {
                 stats.count(d.kind, d.lost_frames);
                 health.dropouts = health.dropouts.saturating_add(1);
-                tracing::warn!("{name}: {}: {} ({} so far)", d.kind, d.detail, stats.dropouts());
+                let audio_s = stats.frames_in as f64 / fs;
+                if let Some(quiet) = dropout_log.admit(audio_s) {
+                    let also = if quiet > 0 {
+                        format!("; {quiet} more not logged")
+                    } else {
+                        String::new()
+                    };
+                    tracing::warn!(
+                        "{name}: {}: {} ({} so far{also})",
+                        d.kind,
+                        d.detail,
+                        stats.dropouts()
+                    );
+                }
                 pipeline.skip(d.lost_frames);
                 next_counters_s = 0.0;
             }
@@ -226,6 +244,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         }
         let audio_s = stats.frames_in as f64 / fs;
         if let Some(hub) = outputs.hub().filter(|_| audio_s >= next_counters_s) {
+            stats.web_lagged = hub.lagged();
             hub.publish(&stats.counters_update());
             next_counters_s = audio_s + COUNTERS_PERIOD_S;
         }
@@ -248,6 +267,37 @@ pub fn run(args: Args) -> Result<(), CliError> {
     failure.map_or(Ok(()), Err)
 }
 
+/// Lets the first `burst` events through, then one per `period_s` (of audio time), and says how
+/// many it held back.
+#[derive(Debug)]
+struct RateLimit {
+    burst: u32,
+    period_s: f64,
+    next_s: f64,
+    held_back: u64,
+}
+
+impl RateLimit {
+    fn new(burst: u32, period_s: f64) -> Self {
+        Self { burst, period_s, next_s: 0.0, held_back: 0 }
+    }
+
+    /// Whether an event at `now_s` is let through, with the events held back since the last one.
+    fn admit(&mut self, now_s: f64) -> Option<u64> {
+        if self.burst > 0 {
+            self.burst -= 1;
+            self.next_s = now_s + self.period_s;
+            return Some(0);
+        }
+        if now_s >= self.next_s {
+            self.next_s = now_s + self.period_s;
+            return Some(std::mem::take(&mut self.held_back));
+        }
+        self.held_back += 1;
+        None
+    }
+}
+
 /// RMS level of `samples` in dBFS (-inf for silence).
 fn rms_dbfs(samples: &[f32]) -> f32 {
     let n = samples.len().max(1) as f64;
@@ -265,6 +315,7 @@ struct Stats {
     stream_errors: u64,
     lost_frames: u64,
     frames_sent: u64,
+    web_lagged: u64,
 }
 
 impl Stats {
@@ -290,6 +341,7 @@ impl Stats {
             ("stream errors", self.stream_errors),
             ("frames lost", self.lost_frames),
             ("MAVLink frames sent", self.frames_sent),
+            ("web updates lost by slow pages", self.web_lagged),
         ];
         Update::Counters { counters: counters.map(|(k, v)| (k.to_string(), v)).to_vec() }
     }
@@ -319,13 +371,14 @@ struct Outputs {
     tx: Option<tokio::sync::mpsc::Sender<Vec<u8>>>,
     web: Option<super::web::WebView>,
     web_rows: RowLags,
-    /// Ctrl-C (or the router going away) ends the run.
+    /// The router going away ends the run (Ctrl-C ends the process: no handler is installed,
+    /// so a read blocked on a quiet pipe cannot keep it alive).
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
 }
 
 impl Outputs {
     /// Starts the router with `specs` and the web view at `web`, if any (a link or address that
-    /// cannot be used is bad input), and the Ctrl-C watch.
+    /// cannot be used is bad input).
     fn start(
         specs: Vec<propsonar_router::link::LinkSpec>,
         web: Option<SocketAddr>,
@@ -339,12 +392,6 @@ impl Outputs {
             .build()
             .map_err(|e| CliError::Runtime(e.into()))?;
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-        let stop_on_ctrl_c = std::sync::Arc::clone(&stop);
-        runtime.spawn(async move {
-            if tokio::signal::ctrl_c().await.is_ok() {
-                stop_on_ctrl_c.store(true, std::sync::atomic::Ordering::Relaxed);
-            }
-        });
         let web_rows = RowLags::new(config, geometry);
         let mut outputs = Outputs { runtime, router: None, tx: None, web: None, web_rows, stop };
         if specs.is_empty() && web.is_none() {
@@ -410,7 +457,7 @@ impl Outputs {
         self.web.as_ref().map(|w| &w.hub)
     }
 
-    /// Ctrl-C was pressed or the router is gone.
+    /// The router is gone.
     fn stopped(&self) -> bool {
         self.stop.load(std::sync::atomic::Ordering::Relaxed)
     }
@@ -496,4 +543,19 @@ fn list_devices() -> Result<(), CliError> {
 #[cfg(not(feature = "live-audio"))]
 fn list_devices() -> Result<(), CliError> {
     Err(no_sound_card_support())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::RateLimit;
+
+    #[test]
+    fn dropout_logs_are_limited_after_a_burst_and_say_what_they_held_back() {
+        let mut limit = RateLimit::new(3, 5.0);
+        let admitted: Vec<Option<u64>> = (0..10).map(|k| limit.admit(f64::from(k) * 0.1)).collect();
+        assert_eq!(&admitted[..3], &[Some(0), Some(0), Some(0)]);
+        assert!(admitted[3..].iter().all(Option::is_none));
+        assert_eq!(limit.admit(5.3), Some(7), "one line per period, with the count held back");
+        assert_eq!(limit.admit(5.4), None);
+    }
 }
