@@ -1,15 +1,17 @@
 #!/usr/bin/env bash
 # Installs what the test command needs on a fresh Debian machine (idempotent, quiet when all is there).
 # Usage: scripts/install-deps.sh [--host | --rest]   (default: both)
-#   --host: what building the host workspace needs (libudev for serialport, pkg-config, rustfmt
-#           and clippy), so scripts/test.sh can start compiling while the rest installs;
+#   --host: what building the host workspace needs (libudev for serialport, ALSA headers for cpal
+#           (`propsonar listen` from a sound card), pkg-config, rustfmt and clippy), so
+#           scripts/test.sh can start compiling while the rest installs;
 #   --rest: the thumbv7em cross toolchain (rustc-web + rust-web-src, rust-lld via lld-22, objcopy),
-#           QEMU for the Cortex-M7 run, socat, and from PyPI the real MAVLink peers (pymavlink,
-#           MAVProxy) with pytest.
+#           QEMU for the Cortex-M7 run, socat, Chromium for the web view's headless test, and from
+#           PyPI the real MAVLink peers (pymavlink, MAVProxy) with pytest.
 set -euo pipefail
 
-HOST_APT=(libudev-dev pkg-config)
-REST_APT=(rustc-web cargo-web rust-web-src lld-22 binutils-arm-none-eabi qemu-system-arm socat)
+HOST_APT=(libudev-dev libasound2-dev pkg-config)
+REST_APT=(rustc-web cargo-web rust-web-src lld-22 binutils-arm-none-eabi qemu-system-arm socat
+          chromium)
 PIP_PACKAGES=(pymavlink MAVProxy pytest)
 
 apt_install() {

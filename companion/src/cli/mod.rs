@@ -6,11 +6,14 @@
 pub mod demo;
 pub mod estimate;
 pub mod eval;
+pub mod listen;
 pub mod manual;
 pub mod mission;
+pub mod pipeline;
 pub mod run;
 pub mod simulate;
 pub mod sitl;
+mod web;
 
 use propsonar_router::link::LinkSpec;
 use std::ffi::OsStr;
