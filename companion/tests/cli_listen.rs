@@ -192,6 +192,7 @@ fn bad_flags_and_bad_input_exit_2_with_one_line() {
         (&["listen", "-", "--channels", "1"], &b""[..], "--channels"),
         (&["listen", "-", "--web", "localhost"], &b""[..], "--web"),
         (&["listen", "-", "--web", &busy_addr], &short_wav[..], "--web"),
+        (&["listen", "-"], &short_wav[..short_wav.len() / 2], "cut short"),
         (
             &["listen", "-", "--link", &format!("tcp-server:{busy_addr}")],
             &short_wav[..],

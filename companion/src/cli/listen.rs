@@ -205,7 +205,15 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let mut next_counters_s = 0.0;
     let mut dropout_log = RateLimit::new(DROPOUT_LOG_BURST, DROPOUT_LOG_PERIOD_S);
     loop {
-        match source.next().map_err(CliError::input)? {
+        let chunk = match source.next() {
+            Ok(chunk) => chunk,
+            // A cut-short WAV, a device gone: the run ends with its summary, then the error.
+            Err(e) => {
+                failure = Some(CliError::input(e));
+                break;
+            }
+        };
+        match chunk {
             Chunk::Audio(block) => {
                 stats.frames_in += block[0].len() as u64;
                 health.level_dbfs = [rms_dbfs(&block[0]), rms_dbfs(&block[1])];
