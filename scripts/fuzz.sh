@@ -31,7 +31,7 @@ case "${1:-}" in
     -*) usage ;;
 esac
 seconds=60
-if [ $# -gt 0 ]; then
+if [ $# -gt 0 ] && [[ " ${all_targets[*]} " != *" $1 "* ]]; then
     [[ "$1" =~ ^[1-9][0-9]*$ ]] || { echo "fuzz.sh: SECONDS must be a positive integer, got '$1'" >&2; exit 2; }
     seconds="$1"
     shift
@@ -144,7 +144,9 @@ if [ "$mode" = record ]; then
     {
         echo "# Fuzzing (libFuzzer, stable rustc with sancov flags)"
         echo
-        echo "Latest figures of \`scripts/fuzz.sh --record $seconds\` ($(date -u +%Y-%m-%d), $(nproc) cores shared"
+        command="scripts/fuzz.sh --record $seconds"
+        [ -z "${FUZZ_RUNS:-}" ] || command="FUZZ_RUNS=$runs $command"
+        echo "Latest figures of \`$command\` ($(date -u +%Y-%m-%d), $(nproc) cores shared"
         echo "with other work; scanner and router_core side by side, then the others one at a time; one"
         echo "libFuzzer job each, from the committed seeds in \`fuzz/corpus/\` plus whatever earlier runs"
         echo "left in the ignored \`fuzz/corpus-run/\`). cov = covered code edges, features = libFuzzer's"
