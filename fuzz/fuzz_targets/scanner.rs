@@ -10,7 +10,7 @@
 
 use libfuzzer_sys::fuzz_target;
 use propsonar_dialect::frame_view::{
-    crc_matches, is_magic, CrcExtras, DialectCrcExtras, FrameError, Header,
+    crc_matches, is_magic, payload_len_possible, CrcExtras, DialectCrcExtras, FrameError, Header,
 };
 use propsonar_dialect::scanner::{Rejection, MAX_STEPS_PER_BYTE, SCAN_BUF_LEN};
 use propsonar_dialect::{MavMessage, ScanPolicy, Scanned, Scanner};
@@ -130,7 +130,8 @@ fn check_accounting(scanner: &Scanner, events: &[Event], total: usize) {
 }
 
 /// The scanner's rules written out plainly over the whole input at once (end of input at its
-/// end): at each magic byte judge the candidate; a frame moves past itself, anything else by one.
+/// end): at each magic byte judge the candidate (flags, a known id's MAVLink 1 length, then
+/// completeness and checksum); a frame moves past itself, anything else by one.
 fn reference(s: &[u8], policy: ScanPolicy) -> Vec<Event> {
     let mut events = Vec::new();
     let mut i = 0;
@@ -157,6 +158,10 @@ fn judge_reference(s: &[u8], i: usize, policy: ScanPolicy) -> Event {
         }
         Err(_) => return Event::Rejected(Rejection::Incomplete),
     };
+    if EXTRAS.crc_extra(header.msg_id).is_some() && !payload_len_possible(&EXTRAS, &header) {
+        let (msg_id, payload_len) = (header.msg_id, header.payload_len);
+        return Event::Rejected(Rejection::BadLength { msg_id, payload_len });
+    }
     let len = header.frame_len();
     let Some(frame) = s.get(i..i + len) else {
         return match EXTRAS.crc_extra(header.msg_id) {
@@ -192,6 +197,9 @@ fn checked_frame_at(s: &[u8], j: usize) -> bool {
         return false;
     }
     let Ok(header) = Header::parse(&s[j..]) else { return false };
+    if !payload_len_possible(&EXTRAS, &header) {
+        return false;
+    }
     let (Some(extra), Some(frame)) =
         (EXTRAS.crc_extra(header.msg_id), s.get(j..j + header.frame_len()))
     else {

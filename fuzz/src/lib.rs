@@ -8,6 +8,7 @@ use std::sync::OnceLock;
 use propsonar_dialect::frame::{
     frame_crc, HEADER_LEN_V1, HEADER_LEN_V2, IFLAG_SIGNED, SIGNATURE_LEN, STX_V1, STX_V2,
 };
+use propsonar_dialect::frame_view::{CrcExtras, DialectCrcExtras};
 use propsonar_dialect::{MavMessage, Message};
 
 /// The highest message id a script can ask for (two bytes; the dialects' ids are all below).
@@ -20,18 +21,29 @@ pub struct Piece {
     pub bytes: Vec<u8>,
 }
 
-/// Message ids (with their CRC_EXTRA) a forged frame picks from.
+/// A message a forged frame may be: id, CRC_EXTRA and MAVLink 1 payload length (its base fields).
+#[derive(Debug, Clone, Copy)]
+struct Known {
+    id: u32,
+    crc_extra: u8,
+    v1_len: Option<u8>,
+}
+
+/// Messages a forged frame picks from.
 #[derive(Debug, Clone)]
 pub struct Forge {
-    ids: Vec<(u32, u8)>,
+    ids: Vec<Known>,
 }
 
 impl Forge {
     /// Every message of dialect `M` (ids up to [`MAX_MSG_ID`]).
     pub fn of<M: Message>() -> Self {
+        let extras = DialectCrcExtras::<M>::new();
         let ids = (0..=MAX_MSG_ID)
-            .filter(|&id| M::default_message_from_id(id).is_some())
-            .map(|id| (id, M::extra_crc(id)))
+            .filter_map(|id| {
+                let crc_extra = extras.crc_extra(id)?;
+                Some(Known { id, crc_extra, v1_len: extras.v1_payload_len(id) })
+            })
             .collect();
         Forge { ids }
     }
@@ -42,15 +54,17 @@ impl Forge {
         FORGE.get_or_init(Forge::of::<MavMessage>)
     }
 
-    /// The first message id at or after `wanted` (wrapping around), with its CRC_EXTRA.
-    fn pick(&self, wanted: u32) -> (u32, u8) {
-        let at = self.ids.partition_point(|&(id, _)| id < wanted);
-        self.ids.get(at).or(self.ids.first()).copied().unwrap_or((0, 50))
+    /// The first message at or after id `wanted` (wrapping around).
+    fn pick(&self, wanted: u32) -> Known {
+        let at = self.ids.partition_point(|known| known.id < wanted);
+        let heartbeat = Known { id: 0, crc_extra: 50, v1_len: Some(9) };
+        self.ids.get(at).or(self.ids.first()).copied().unwrap_or(heartbeat)
     }
 
     /// Reads `data` as a script: each piece starts with an op byte. Low two bits: 0 raw bytes
     /// (op >> 2 of them), 1 a forged frame, 2 a forged frame with one byte flipped, 3 the previous
-    /// frame again (a replay). For frames, op bit 2 asks for MAVLink 1 (ids below 256) and the next
+    /// frame again (a replay). For frames, op bit 2 asks for MAVLink 1 (ids below 256; its payload is the message's
+    /// base length unless flags bit 1 is set) and the next
     /// bytes are: message id (2, little-endian: the first id of the dialect at or after it), sysid, compid, sequence, flags (bit 0: signed, with the
     /// 13 signature bytes following the payload), payload length, payload. The top three bits of
     /// the op byte are the piece's `meta`. Missing header bytes read as zero; a payload or raw piece cut short by the
@@ -82,13 +96,18 @@ impl Forge {
     /// One frame with a correct checksum from the script's next bytes.
     fn frame(&self, input: &mut Input<'_>, v1: bool) -> Vec<u8> {
         let wanted = u32::from(u16::from_le_bytes([input.byte_or0(), input.byte_or0()]));
-        let (msg_id, crc_extra) = self.pick(wanted);
+        let Known { id: msg_id, crc_extra, v1_len } = self.pick(wanted);
         let (sysid, compid, seq, flags) =
             (input.byte_or0(), input.byte_or0(), input.byte_or0(), input.byte_or0());
-        let wanted_len = input.byte_or0();
+        let mut wanted_len = input.byte_or0();
+        let v1 = v1 && msg_id < 256;
+        if v1 && flags & 2 == 0 {
+            // MAVLink 1 frames carry exactly the base fields (flags bit 1: any length).
+            wanted_len = v1_len.unwrap_or(wanted_len);
+        }
         let payload = input.take(usize::from(wanted_len));
         let payload_len = u8::try_from(payload.len()).unwrap_or(u8::MAX);
-        let mut frame = if v1 && msg_id < 256 {
+        let mut frame = if v1 {
             let mut f = vec![STX_V1, payload_len, seq, sysid, compid, msg_id as u8];
             debug_assert_eq!(f.len(), HEADER_LEN_V1);
             f.extend_from_slice(&payload);
