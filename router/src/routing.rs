@@ -111,11 +111,13 @@ pub struct Decision {
     pub destinations: Vec<LinkId>,
 }
 
-/// A frame that arrived, with the decision: what the I/O side must send where.
+/// A frame that arrived, with the decision: what the I/O side must send where. Hand it back
+/// with [`RouterCore::recycle`] once sent: its buffers are reused for a later frame, so routing
+/// allocates nothing per frame in steady state.
 #[derive(Debug, Clone)]
 pub struct Transmit {
     /// The received bytes, unchanged.
-    pub frame: Arc<[u8]>,
+    pub frame: Vec<u8>,
     pub from: LinkId,
     pub verdict: Verdict,
     pub destinations: Vec<LinkId>,
@@ -126,7 +128,7 @@ pub struct Transmit {
 
 impl Transmit {
     /// The bytes to send to destination `link`: its signed copy, else the frame as received.
-    pub fn frame_for(&self, link: LinkId) -> &Arc<[u8]> {
+    pub fn frame_for(&self, link: LinkId) -> &[u8] {
         self.signed.iter().find(|(id, _)| *id == link).map_or(&self.frame, |(_, frame)| frame)
     }
 }
@@ -156,7 +158,18 @@ pub struct RouterCore {
     trust: Trust,
     /// Sequence number of the router's own STATUSTEXT frames.
     statustext_seq: u8,
+    /// Buffers of recycled transmits, reused for the next frames (at most [`SPARE_BUFFERS`]).
+    spare_frames: Vec<Vec<u8>>,
+    spare_destinations: Vec<Vec<LinkId>>,
+    /// The links a frame may go to, while it is being routed (kept for its capacity).
+    candidates: Vec<LinkId>,
+    /// What stands in a link's splitter slot while [`RouterCore::handle_bytes`] works with the
+    /// link's own splitter (kept: a new one would allocate its scanner).
+    placeholder_splitter: Option<FrameSplitter>,
 }
+
+/// Recycled buffers kept for reuse: more than the transmits one datagram or chunk yields.
+const SPARE_BUFFERS: usize = 64;
 
 impl RouterCore {
     pub fn new(options: RouterOptions, table: &'static MessageTable) -> Self {
@@ -170,6 +183,10 @@ impl RouterCore {
             routes: BTreeMap::new(),
             next_id: 0,
             transmits: VecDeque::new(),
+            spare_frames: Vec::new(),
+            spare_destinations: Vec::new(),
+            candidates: Vec::new(),
+            placeholder_splitter: None,
         }
     }
 
@@ -289,13 +306,16 @@ impl RouterCore {
         let Some(link) = self.links.get_mut(&from) else {
             return;
         };
-        let mut splitter = std::mem::take(&mut link.splitter);
+        let placeholder = self.placeholder_splitter.take().unwrap_or_default();
+        let mut splitter = std::mem::replace(&mut link.splitter, placeholder);
         splitter.push(bytes);
         while let Some(frame) = splitter.next_frame(self.table, end_of_input) {
             let (verdict, mut destinations) = self.route(now, from, &frame);
             let signed = self.sign_own(now, from, &frame, &mut destinations);
+            let mut bytes = self.spare_frames.pop().unwrap_or_default();
+            bytes.extend_from_slice(frame.bytes());
             self.transmits.push_back(Transmit {
-                frame: Arc::from(frame.bytes()),
+                frame: bytes,
                 from,
                 verdict,
                 destinations,
@@ -308,13 +328,26 @@ impl RouterCore {
             link.counters.bad_crc += stats.bad_crc - seen.bad_crc;
             link.counters.garbage_bytes += stats.garbage_bytes - seen.garbage_bytes;
             link.splitter_seen = stats;
-            link.splitter = splitter;
+            self.placeholder_splitter = Some(std::mem::replace(&mut link.splitter, splitter));
         }
     }
 
     /// The next decision queued by [`RouterCore::handle_bytes`], oldest first.
     pub fn poll_transmit(&mut self) -> Option<Transmit> {
         self.transmits.pop_front()
+    }
+
+    /// Takes back a transmit the I/O side is done with, to reuse its buffers.
+    pub fn recycle(&mut self, transmit: Transmit) {
+        let Transmit { mut frame, mut destinations, .. } = transmit;
+        if self.spare_frames.len() < SPARE_BUFFERS {
+            frame.clear();
+            self.spare_frames.push(frame);
+        }
+        if self.spare_destinations.len() < SPARE_BUFFERS && destinations.capacity() > 0 {
+            destinations.clear();
+            self.spare_destinations.push(destinations);
+        }
     }
 
     /// When [`RouterCore::handle_timeout`] must next be called: the moment the oldest frame the
@@ -400,22 +433,24 @@ impl RouterCore {
         if frame.is_checked() {
             self.learn(now, from, source);
         }
-        let candidates = match frame.target() {
+        let mut candidates = std::mem::take(&mut self.candidates);
+        candidates.clear();
+        match frame.target() {
             Some(target) if target.system != 0 => {
-                let links = self.links_for_target(target.system, target.component);
-                if links.is_empty() {
+                self.links_for_target(target.system, target.component, &mut candidates);
+                if candidates.is_empty() {
+                    self.candidates = candidates;
                     self.count_rx_drop(from);
                     return (Verdict::NoRoute, Vec::new());
                 }
                 // A target heard only on the incoming link already had the frame: nothing to do.
-                links
             }
-            _ => self.links.keys().copied().collect(),
-        };
-        let source_links = self.links_of(source.0, source.1);
-        let mut destinations = Vec::with_capacity(candidates.len());
-        for id in candidates {
-            if id == from || source_links.contains(&id) {
+            _ => candidates.extend(self.links.keys().copied()),
+        }
+        let source_links = self.routes.get(&source).map_or(&[][..], Vec::as_slice);
+        let mut destinations = self.spare_destinations.pop().unwrap_or_default();
+        for &id in &candidates {
+            if id == from || source_links.iter().any(|&(link, _)| link == id) {
                 continue;
             }
             let Some(link) = self.links.get_mut(&id) else { continue };
@@ -427,6 +462,7 @@ impl RouterCore {
             link.counters.tx_bytes += frame.bytes().len() as u64;
             destinations.push(id);
         }
+        self.candidates = candidates;
         (Verdict::Forwarded, destinations)
     }
 
@@ -495,7 +531,7 @@ impl RouterCore {
         }
         let signed = self.sign_own(now, ROUTER_ITSELF, &frame, &mut destinations);
         self.transmits.push_back(Transmit {
-            frame: Arc::from(bytes.as_slice()),
+            frame: bytes,
             from: ROUTER_ITSELF,
             verdict: Verdict::Forwarded,
             destinations,
@@ -568,21 +604,20 @@ impl RouterCore {
     }
 
     /// Links that lead to the target: for each matching (sysid, compid), the link it was heard on
-    /// most recently. Component 0 matches every component of the system.
-    fn links_for_target(&self, system: u8, component: u8) -> Vec<LinkId> {
+    /// most recently, into `links` (empty). Component 0 matches every component of the system.
+    fn links_for_target(&self, system: u8, component: u8, links: &mut Vec<LinkId>) {
         let range = if component == 0 {
             (system, 0)..=(system, u8::MAX)
         } else {
             (system, component)..=(system, component)
         };
-        let mut links: Vec<LinkId> = self
-            .routes
-            .range(range)
-            .filter_map(|(_, heard)| heard.iter().max_by_key(|(_, at)| *at).map(|&(l, _)| l))
-            .collect();
+        links.extend(
+            self.routes
+                .range(range)
+                .filter_map(|(_, heard)| heard.iter().max_by_key(|(_, at)| *at).map(|&(l, _)| l)),
+        );
         links.sort_unstable();
         links.dedup();
-        links
     }
 }
 

@@ -89,7 +89,8 @@ impl LinkSink {
     }
 
     /// Sends or queues without waiting; false if the link's queue (or quota) is full or closed.
-    fn offer(&self, link: LinkId, frame: &RawFrame) -> bool {
+    /// Only a queued frame is copied (into a [`RawFrame`] of its own).
+    fn offer(&self, link: LinkId, frame: &[u8]) -> bool {
         match self {
             LinkSink::Datagram { socket, peer, queue } => {
                 if queue.nothing_queued() {
@@ -109,7 +110,7 @@ impl LinkSink {
                     return false;
                 }
                 in_flight.fetch_add(1, Ordering::Relaxed);
-                let out = Outbound { link, frame: frame.clone(), in_flight: in_flight.clone() };
+                let out = Outbound { link, frame: frame.into(), in_flight: in_flight.clone() };
                 match tx.try_send(out) {
                     Ok(()) => true,
                     Err(e) => {
@@ -118,7 +119,7 @@ impl LinkSink {
                     }
                 }
             }
-            LinkSink::Frames(tx) => tx.try_send(frame.clone()).is_ok(),
+            LinkSink::Frames(tx) => tx.try_send(frame.into()).is_ok(),
         }
     }
 }
@@ -454,12 +455,13 @@ impl Service {
     /// Delivers every decision the core has queued.
     fn deliver_all(&mut self) {
         while let Some(transmit) = self.core.poll_transmit() {
-            self.deliver(transmit);
+            self.deliver(&transmit);
+            self.core.recycle(transmit);
         }
     }
 
     /// Logs one decided frame and offers it to each destination's queue.
-    fn deliver(&mut self, transmit: Transmit) {
+    fn deliver(&mut self, transmit: &Transmit) {
         tracing::trace!(from = %transmit.from, verdict = ?transmit.verdict, to = ?transmit.destinations, "frame");
         if let Some(writer) = self.tlog.as_mut() {
             if let Err(e) = writer.record_now(&transmit.frame) {

@@ -1,5 +1,6 @@
 //! Counts heap allocations made on the in-process router's threads (the tokio workers mark
-//! themselves when they start), so the report can say how many a forwarded frame costs.
+//! themselves when they start), so the report can say how many a forwarded frame costs. Also
+//! the counter of router/tests/routing_allocations.rs (which marks its test thread).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

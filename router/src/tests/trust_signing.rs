@@ -299,7 +299,7 @@ fn a_required_link_drops_unsigned_forged_and_replayed_frames() {
     let sent = drain(&mut core);
     assert_eq!(sent.len(), 1);
     assert_eq!((sent[0].verdict, &sent[0].destinations), (Verdict::Forwarded, &vec![autopilot]));
-    assert_eq!(&sent[0].frame_for(autopilot)[..], &good[..]);
+    assert_eq!(sent[0].frame_for(autopilot), &good[..]);
     assert_eq!(
         core.handle_frame(ms(40), gcs, &good).verdict,
         Verdict::Signature(SignatureDrop::Replayed)
@@ -333,7 +333,7 @@ fn own_frames_are_signed_where_the_link_signs_and_forwarded_frames_never_are() {
         assert_eq!(sent.len(), 1);
         let t = &sent[0];
         assert_eq!(t.destinations, vec![plain, signing_gcs]);
-        assert_eq!(&t.frame_for(plain)[..], &own[..], "unsigned to the plain link");
+        assert_eq!(t.frame_for(plain), &own[..], "unsigned to the plain link");
         let copy = t.frame_for(signing_gcs);
         assert_eq!(copy.len(), own.len() + 13);
         let mut verifier = propsonar_dialect::signing::Verifier::<4>::new(KEY);
@@ -350,7 +350,7 @@ fn own_frames_are_signed_where_the_link_signs_and_forwarded_frames_never_are() {
     // A frame from the autopilot is forwarded to the signing link exactly as received.
     core.handle_bytes(ms(5000), plain, &heartbeat(1, 1, 1), true);
     let sent = drain(&mut core);
-    assert_eq!(&sent[0].frame_for(signing_gcs)[..], &heartbeat(1, 1, 1)[..]);
+    assert_eq!(sent[0].frame_for(signing_gcs), &heartbeat(1, 1, 1)[..]);
     assert!(sent[0].signed.is_empty());
     let gcs_counters = core.counters(signing_gcs).expect("gcs");
     // The autopilot's two heartbeats as received, the companion's three signed.
