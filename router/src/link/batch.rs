@@ -2,9 +2,16 @@
 //! call (recvmmsg on Linux; one recv per call elsewhere), into buffers allocated once per link.
 //! recvmmsg's message headers hold raw pointers (not `Send`, so not in a task's state): each
 //! thread keeps one set, allocated once, used only within a call.
+//!
+//! A short batch (fewer than [`BATCH`] datagrams) means the socket is drained: [`receive`] tells
+//! tokio so at once (as WouldBlock, which clears the socket's readiness) instead of spending one
+//! more, empty, system call per wake-up to learn it. A datagram arriving after the receive sets
+//! the readiness again (tokio's readiness ticks keep the clear from hiding it). Linux only: the
+//! one-datagram receive elsewhere says nothing about what is left.
 
 use std::net::SocketAddr;
 
+use tokio::io::Interest;
 use tokio::net::UdpSocket;
 
 /// Datagrams taken per call at most.
@@ -88,9 +95,39 @@ impl DatagramBatch {
         Ok(1)
     }
 
+    /// Whether the last receive took what the socket had queued (see the module comment).
+    fn drained(&self) -> bool {
+        cfg!(target_os = "linux") && self.count < BATCH
+    }
+
     /// The datagrams of the last receive, with their senders (a sender the kernel did not
     /// report is skipped).
     pub fn datagrams(&self) -> impl Iterator<Item = (&[u8], SocketAddr)> + '_ {
         (0..self.count).filter_map(|i| Some((&self.buffers[i][..self.lens[i]], self.from[i]?)))
+    }
+}
+
+/// Receives the next batch from `socket` without waiting: `Ok(true)` if the batch drained the
+/// socket (its readiness is cleared: await `readable` before the next call), `Ok(false)` if more
+/// may be queued; WouldBlock (nothing received) or another error otherwise. After an error the
+/// batch is empty.
+pub fn receive(socket: &UdpSocket, batch: &mut DatagramBatch) -> std::io::Result<bool> {
+    batch.count = 0;
+    let mut drained = false;
+    let received = socket.try_io(Interest::READABLE, || {
+        batch.recv(socket)?;
+        drained = batch.drained();
+        if drained {
+            return Err(std::io::ErrorKind::WouldBlock.into());
+        }
+        Ok(())
+    });
+    match received {
+        Err(e) if e.kind() == std::io::ErrorKind::WouldBlock && drained => Ok(true),
+        Err(e) => {
+            batch.count = 0;
+            Err(e)
+        }
+        Ok(()) => Ok(false),
     }
 }

@@ -18,12 +18,11 @@ use std::time::Duration;
 
 use std::io::ErrorKind;
 
-use tokio::io::Interest;
 use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 use tokio::time::Instant;
 
-use super::batch::DatagramBatch;
+use super::batch::{self, DatagramBatch};
 use crate::{
     LinkId, LinkInput, LinkOptions, LinkSink, Outbound, RouterClosed, RouterHandle, LINK_QUEUE_LEN,
 };
@@ -140,17 +139,20 @@ pub async fn run_server(
                     return;
                 }
                 for _ in 0..BATCHES_PER_WAKE {
-                    match socket.try_io(Interest::READABLE, || batch.recv(&socket)) {
-                        Ok(_) => {}
+                    let drained = match batch::receive(&socket, &mut batch) {
+                        Ok(drained) => drained,
                         Err(e) if e.kind() == ErrorKind::WouldBlock => break,
                         // ICMP errors from earlier sends surface here on some systems: not fatal.
                         Err(e) => {
                             tracing::debug!(link = %server.options.name, "udp receive error: {e}");
                             break;
                         }
-                    }
+                    };
                     if server.route(&batch).await.is_err() {
                         return;
+                    }
+                    if drained {
+                        break;
                     }
                 }
             }
