@@ -11,7 +11,15 @@ import subprocess
 import pytest
 
 from conftest import run
-from webview import Lines, ListeningSensor, chromium, chromium_available, free_tcp_port, shown
+from webview import (
+    Lines,
+    ListeningSensor,
+    chromium,
+    chromium_available,
+    dump_until,
+    free_tcp_port,
+    shown,
+)
 
 pytestmark = pytest.mark.skipif(
     not chromium_available(),
@@ -96,7 +104,9 @@ def test_the_page_of_run_shows_a_sensor_routed_to_it(propsonar_bin, tmp_path):
         )
         try:
             sensor.wait_for_time(2.9)
-            dom = chromium(f"http://127.0.0.1:{run_web}/", "--dump-dom")
+            # The link counters are polled from the router once a second: the sensor's link may
+            # appear a period after its first frames.
+            dom = dump_until(f"http://127.0.0.1:{run_web}/", lambda d: "<td>udp-server" in d)
         finally:
             sensor.close()
     finally:

@@ -9,6 +9,7 @@ import shutil
 import socket
 import subprocess
 import tempfile
+import time
 import threading
 from pathlib import Path
 
@@ -52,6 +53,17 @@ def chromium(url: str, *extra: str) -> str:
     if proc.returncode != 0:
         raise RuntimeError(f"chromium exited {proc.returncode}: {proc.stderr.decode(errors='replace')[-2000:]}")
     return proc.stdout.decode(errors="replace")
+
+
+def dump_until(url: str, done, timeout_s: float = 10.0) -> str:
+    """The page's DOM once `done(dom)` holds: the page is loaded again until it does (each load
+    gets the server's latest snapshot; what refreshes periodically, such as the link counters,
+    shows up within its period), or until timeout_s has passed, when the last DOM is returned."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        dom = chromium(url, "--dump-dom")
+        if done(dom) or time.monotonic() > deadline:
+            return dom
 
 
 def shown(dom: str, element_id: str) -> str | None:
