@@ -77,5 +77,20 @@
       <field type="uint8_t" name="count">Valid elements in data (1..128).</field>
       <field type="uint8_t[128]" name="data">Quantised values; elements past count are 0 (MAVLink 2 truncates them on the wire).</field>
     </message>
+    <message id="53102" name="PROPSONAR_RANGE">
+      <description>One estimate of the propsonar sensor at full resolution, sent with each DISTANCE_SENSOR (whose distance is whole centimetres): the distance in metres as a float, its uncertainty, and, where the microphone array can measure it, the direction of the reflector's normal. One message per tracked reflector; reflector 0 is the one DISTANCE_SENSOR reports.</description>
+      <field type="uint64_t" name="time_usec" units="us">Time of the estimate (end of its audio frame) since the sensor booted.</field>
+      <field type="float" name="distance_m" units="m">Distance to the reflector along its normal. NaN: none detected.</field>
+      <field type="float" name="distance_std_m" units="m">One standard deviation of distance_m. NaN: unknown.</field>
+      <field type="float" name="delay_s" units="s">Echo delay the distance was computed from.</field>
+      <field type="float" name="azimuth_rad" units="rad">Azimuth of the reflector's normal in the sensor frame (0 = the sensor's forward axis, positive to the right). NaN: the array cannot measure it (two mics).</field>
+      <field type="float" name="elevation_rad" units="rad">Elevation of the reflector's normal in the sensor frame (positive up). NaN: the array cannot measure it.</field>
+      <field type="float" name="angle_std_rad" units="rad">One standard deviation of the direction. NaN: unknown.</field>
+      <field type="uint8_t" name="quality" units="%">Quality of the estimate, 0..100 (as DISTANCE_SENSOR.signal_quality).</field>
+      <field type="uint8_t" name="orientation" enum="MAV_SENSOR_ORIENTATION">Orientation the matching DISTANCE_SENSOR reports.</field>
+      <field type="uint8_t" name="reflector">Index of this reflector, 0..reflector_count-1 (0 = the one DISTANCE_SENSOR reports).</field>
+      <field type="uint8_t" name="reflector_count">Reflectors tracked in this estimate.</field>
+      <field type="uint8_t" name="mic_count">Microphones the estimate used.</field>
+    </message>
   </messages>
 </mavlink>
