@@ -8,7 +8,7 @@ use std::sync::OnceLock;
 use propsonar_dialect::frame::{
     frame_crc, HEADER_LEN_V1, HEADER_LEN_V2, IFLAG_SIGNED, SIGNATURE_LEN, STX_V1, STX_V2,
 };
-use propsonar_dialect::frame_view::{CrcExtras, DialectCrcExtras};
+use propsonar_dialect::frame_view::{CrcExtras, DialectCrcExtras, DialectLengths};
 use propsonar_dialect::{MavMessage, Message};
 
 /// The highest message id a script can ask for (two bytes; the dialects' ids are all below).
@@ -21,12 +21,14 @@ pub struct Piece {
     pub bytes: Vec<u8>,
 }
 
-/// A message a forged frame may be: id, CRC_EXTRA and MAVLink 1 payload length (its base fields).
+/// A message a forged frame may be: id, CRC_EXTRA, MAVLink 1 payload length (its base fields) and
+/// MAVLink 2 maximum (base plus extensions).
 #[derive(Debug, Clone, Copy)]
 struct Known {
     id: u32,
     crc_extra: u8,
     v1_len: Option<u8>,
+    max_len: Option<u8>,
 }
 
 /// Messages a forged frame picks from.
@@ -37,12 +39,13 @@ pub struct Forge {
 
 impl Forge {
     /// Every message of dialect `M` (ids up to [`MAX_MSG_ID`]).
-    pub fn of<M: Message>() -> Self {
+    pub fn of<M: Message + DialectLengths>() -> Self {
         let extras = DialectCrcExtras::<M>::new();
         let ids = (0..=MAX_MSG_ID)
             .filter_map(|id| {
                 let crc_extra = extras.crc_extra(id)?;
-                Some(Known { id, crc_extra, v1_len: extras.v1_payload_len(id) })
+                let (v1_len, max_len) = (extras.v1_payload_len(id), extras.max_payload_len(id));
+                Some(Known { id, crc_extra, v1_len, max_len })
             })
             .collect();
         Forge { ids }
@@ -57,14 +60,15 @@ impl Forge {
     /// The first message at or after id `wanted` (wrapping around).
     fn pick(&self, wanted: u32) -> Known {
         let at = self.ids.partition_point(|known| known.id < wanted);
-        let heartbeat = Known { id: 0, crc_extra: 50, v1_len: Some(9) };
+        let heartbeat = Known { id: 0, crc_extra: 50, v1_len: Some(9), max_len: Some(9) };
         self.ids.get(at).or(self.ids.first()).copied().unwrap_or(heartbeat)
     }
 
     /// Reads `data` as a script: each piece starts with an op byte. Low two bits: 0 raw bytes
     /// (op >> 2 of them), 1 a forged frame, 2 a forged frame with one byte flipped, 3 the previous
     /// frame again (a replay). For frames, op bit 2 asks for MAVLink 1 (ids below 256; its payload is the message's
-    /// base length unless flags bit 1 is set) and the next
+    /// base length unless flags bit 1 is set; a MAVLink 2 payload is at most the message's maximum
+    /// unless flags bit 1 is set) and the next
     /// bytes are: message id (2, little-endian: the first id of the dialect at or after it), sysid, compid, sequence, flags (bit 0: signed, with the
     /// 13 signature bytes following the payload), payload length, payload. The top three bits of
     /// the op byte are the piece's `meta`. Missing header bytes read as zero; a payload or raw piece cut short by the
@@ -96,14 +100,19 @@ impl Forge {
     /// One frame with a correct checksum from the script's next bytes.
     fn frame(&self, input: &mut Input<'_>, v1: bool) -> Vec<u8> {
         let wanted = u32::from(u16::from_le_bytes([input.byte_or0(), input.byte_or0()]));
-        let Known { id: msg_id, crc_extra, v1_len } = self.pick(wanted);
+        let Known { id: msg_id, crc_extra, v1_len, max_len } = self.pick(wanted);
         let (sysid, compid, seq, flags) =
             (input.byte_or0(), input.byte_or0(), input.byte_or0(), input.byte_or0());
         let mut wanted_len = input.byte_or0();
         let v1 = v1 && msg_id < 256;
-        if v1 && flags & 2 == 0 {
-            // MAVLink 1 frames carry exactly the base fields (flags bit 1: any length).
-            wanted_len = v1_len.unwrap_or(wanted_len);
+        if flags & 2 == 0 {
+            // MAVLink 1 frames carry exactly the base fields, MAVLink 2 ones at most base plus
+            // extensions (flags bit 1: any length).
+            wanted_len = match (v1, v1_len, max_len) {
+                (true, Some(len), _) => len,
+                (false, _, Some(max)) => wanted_len.min(max),
+                _ => wanted_len,
+            };
         }
         let payload = input.take(usize::from(wanted_len));
         let payload_len = u8::try_from(payload.len()).unwrap_or(u8::MAX);

@@ -7,7 +7,7 @@ use core::marker::PhantomData;
 
 use mavlink_core::{MavHeader, MavlinkVersion, Message};
 
-use crate::frame_view::DialectCrcExtras;
+use crate::frame_view::{DialectCrcExtras, DialectLengths};
 use crate::scanner::{Rejection, ScanPolicy, Scanned, Scanner};
 use crate::MavMessage;
 
@@ -99,7 +99,7 @@ pub struct Decoder<M = MavMessage> {
     dialect: PhantomData<fn() -> M>,
 }
 
-impl<M: Message> Default for Decoder<M> {
+impl<M: Message + DialectLengths> Default for Decoder<M> {
     fn default() -> Self {
         Self::for_dialect()
     }
@@ -112,7 +112,7 @@ impl Decoder<MavMessage> {
     }
 }
 
-impl<M: Message> Decoder<M> {
+impl<M: Message + DialectLengths> Decoder<M> {
     /// An empty decoder for dialect `M` (another generated `MavMessage`).
     pub const fn for_dialect() -> Self {
         Self {
@@ -232,7 +232,7 @@ pub struct Feed<'a, M: Message> {
     flush: bool,
 }
 
-impl<M: Message> Iterator for Feed<'_, M> {
+impl<M: Message + DialectLengths> Iterator for Feed<'_, M> {
     type Item = Result<DecodedFrame<M>, DecodeError>;
 
     fn next(&mut self) -> Option<Self::Item> {

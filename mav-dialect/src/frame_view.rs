@@ -8,8 +8,7 @@ use core::marker::PhantomData;
 use mavlink_core::{MavlinkVersion, Message};
 
 use crate::frame::{
-    frame_crc, CRC_LEN, HEADER_LEN_V1, HEADER_LEN_V2, IFLAG_SIGNED, MAX_PAYLOAD_LEN, SIGNATURE_LEN,
-    STX_V1, STX_V2,
+    frame_crc, CRC_LEN, HEADER_LEN_V1, HEADER_LEN_V2, IFLAG_SIGNED, SIGNATURE_LEN, STX_V1, STX_V2,
 };
 
 /// Byte offsets shared by both versions.
@@ -53,17 +52,37 @@ pub trait CrcExtras {
         let _ = msg_id;
         None
     }
+
+    /// The largest payload a MAVLink 2 frame of the known message `msg_id` may announce: its base
+    /// plus extension fields (MAVLink 2 only trims trailing zeros, never adds). `None` = not
+    /// known, any length is checksummed.
+    fn max_payload_len(&self, msg_id: u32) -> Option<u8> {
+        let _ = msg_id;
+        None
+    }
 }
 
-/// Whether the payload length in `header` is one a frame of its (known) message may carry:
-/// checked before any checksum, so a candidate with an impossible length costs no CRC.
+/// Per-id payload lengths of a generated dialect (src/lengths.rs implements it for
+/// [`crate::MavMessage`] from tables build.rs generates): a match, no message is built.
+pub trait DialectLengths {
+    /// See [`CrcExtras::v1_payload_len`].
+    fn v1_payload_len(msg_id: u32) -> Option<u8>;
+    /// See [`CrcExtras::max_payload_len`].
+    fn max_payload_len(msg_id: u32) -> Option<u8>;
+}
+
+/// Whether the payload length in `header` is one a frame of its (known) message may carry (MAVLink
+/// 1: exactly the base fields; MAVLink 2: at most base plus extensions): checked before any
+/// checksum, so a candidate with an impossible length costs no CRC.
 #[inline]
 pub fn payload_len_possible<E: CrcExtras + ?Sized>(extras: &E, header: &Header) -> bool {
     match header.version {
         MavlinkVersion::V1 => {
             extras.v1_payload_len(header.msg_id).is_none_or(|len| len == header.payload_len)
         }
-        MavlinkVersion::V2 => true,
+        MavlinkVersion::V2 => {
+            extras.max_payload_len(header.msg_id).is_none_or(|max| header.payload_len <= max)
+        }
     }
 }
 
@@ -89,7 +108,7 @@ impl<M> fmt::Debug for DialectCrcExtras<M> {
     }
 }
 
-impl<M: Message> CrcExtras for DialectCrcExtras<M> {
+impl<M: Message + DialectLengths> CrcExtras for DialectCrcExtras<M> {
     #[inline]
     fn crc_extra(&self, msg_id: u32) -> Option<u8> {
         let extra = M::extra_crc(msg_id);
@@ -101,11 +120,14 @@ impl<M: Message> CrcExtras for DialectCrcExtras<M> {
         }
     }
 
+    #[inline]
     fn v1_payload_len(&self, msg_id: u32) -> Option<u8> {
-        // MAVLink 1 serialisation writes the base fields only, never trimmed.
-        let message = M::default_message_from_id(msg_id)?;
-        let mut payload = [0u8; MAX_PAYLOAD_LEN];
-        u8::try_from(message.ser(MavlinkVersion::V1, &mut payload)).ok()
+        M::v1_payload_len(msg_id)
+    }
+
+    #[inline]
+    fn max_payload_len(&self, msg_id: u32) -> Option<u8> {
+        M::max_payload_len(msg_id)
     }
 }
 

@@ -2,7 +2,7 @@
 //! checked MAVLink frames, allocation-free and linear: whatever the bytes, every offset is
 //! CRC-checked at most once, so the work is at most [`MAX_STEPS_PER_BYTE`] steps per byte received.
 //! A candidate whose header is impossible (unsupported flags, a MAVLink 1 payload length other
-//! than its message's) is rejected before any checksum: a flood of magic bytes costs a couple of
+//! than its message's, a MAVLink 2 one beyond its message's maximum) is rejected before any checksum: a flood of magic bytes costs a couple of
 //! steps per byte, not a frame's checksum per byte.
 //!
 //! How it stays linear: the window never holds more than two frames' worth of unresolved bytes; a

@@ -18,7 +18,12 @@ impl Epoch {
 
     /// Tokio's now as core time.
     pub fn instant(&self) -> Instant {
-        Instant::ZERO + self.start.elapsed()
+        self.at(tokio::time::Instant::now())
+    }
+
+    /// A tokio instant (read once for a batch of datagrams) as core time.
+    pub fn at(&self, now: tokio::time::Instant) -> Instant {
+        Instant::ZERO + now.saturating_duration_since(self.start)
     }
 
     /// The tokio deadline of core time `at`; `None` if tokio cannot represent it ("never").

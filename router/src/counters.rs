@@ -10,8 +10,12 @@ pub struct LinkCounters {
     pub rx_bytes: u64,
     /// Received frames not forwarded anywhere: filtered, duplicate, loop, unroutable target.
     pub rx_dropped: u64,
-    /// Received chunks (datagrams, reads) dropped because this link's own input queue was full.
+    /// Received chunks dropped because this link's own input queue was full (streams, internal
+    /// links), or datagrams the kernel dropped because the UDP socket's buffer was full (its
+    /// SO_RXQ_OVFL count, charged to the peer whose datagram reported it).
     pub rx_overflow: u64,
+    /// Datagrams longer than the receive buffer: their tail was cut off (counted, the rest routed).
+    pub rx_truncated: u64,
     /// Candidates with a known message id and a wrong checksum.
     pub bad_crc: u64,
     /// Frames with a message id outside the dialect (forwarded unchecked, or dropped if configured).
@@ -79,6 +83,9 @@ impl fmt::Display for LinkCounters {
             self.bad_crc,
             self.unchecked
         )?;
+        if self.rx_truncated > 0 {
+            write!(f, " truncated {}", self.rx_truncated)?;
+        }
         // Signing and trust drops only where there are some: most links never have any.
         let signing = [self.unsigned_dropped, self.bad_signature, self.replayed];
         if signing.iter().any(|&n| n > 0) {

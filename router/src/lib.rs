@@ -20,6 +20,8 @@ pub mod clock;
 #[cfg(feature = "tokio")]
 pub mod config;
 #[cfg(feature = "tokio")]
+pub mod datagram_thread;
+#[cfg(feature = "tokio")]
 pub mod heartbeat;
 #[cfg(feature = "tokio")]
 pub mod link;
@@ -36,6 +38,6 @@ pub use routing::{
 };
 #[cfg(feature = "tokio")]
 pub use service::{
-    InternalLink, LinkInput, LinkReport, LinkSink, Outbound, RawFrame, Router, RouterClosed,
-    RouterHandle, ServiceOptions, LINK_INPUT_QUEUE_LEN, LINK_QUEUE_LEN,
+    DatagramNotes, InternalLink, LinkInput, LinkReport, LinkSink, Outbound, RawFrame, Router,
+    RouterClosed, RouterHandle, ServiceOptions, LINK_INPUT_QUEUE_LEN, LINK_QUEUE_LEN,
 };

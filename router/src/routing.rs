@@ -263,10 +263,17 @@ impl RouterCore {
     }
 
     /// `chunks` of bytes received on `id` were dropped before reaching the core (its own input
-    /// queue was full: the link floods faster than the router reads it).
+    /// queue, or its UDP socket's buffer, was full: the link floods faster than the router reads).
     pub fn count_rx_overflow(&mut self, id: LinkId, chunks: u64) {
         if let Some(link) = self.links.get_mut(&id) {
             link.counters.rx_overflow += chunks;
+        }
+    }
+
+    /// A datagram received on `id` was longer than the receive buffer and lost its tail.
+    pub fn count_rx_truncated(&mut self, id: LinkId) {
+        if let Some(link) = self.links.get_mut(&id) {
+            link.counters.rx_truncated += 1;
         }
     }
 

@@ -23,6 +23,7 @@ use tokio::time::Instant;
 
 use super::{LinkCounters, LinkId, LinkOptions, RouterCore, RouterOptions, Transmit};
 use crate::clock::Epoch;
+use crate::datagram_thread::DatagramThread;
 use crate::mavframe::MessageTable;
 use crate::tlog::TlogWriter;
 
@@ -132,6 +133,15 @@ pub struct LinkReport {
     pub counters: LinkCounters,
 }
 
+/// What a UDP socket reported about a received datagram beside its bytes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct DatagramNotes {
+    /// It was longer than the receive buffer (MSG_TRUNC): its tail is lost.
+    pub truncated: bool,
+    /// Datagrams the kernel dropped on this socket since the last report (SO_RXQ_OVFL).
+    pub kernel_drops: u64,
+}
+
 /// Bytes received on one link, as queued towards the router.
 #[derive(Debug)]
 struct Chunk {
@@ -156,20 +166,27 @@ impl LinkInput {
         self.link
     }
 
-    /// Routes received datagrams right away on the caller's task (see the module comment):
-    /// each is whole frames (`end_of_input`). Wakes the router task only when its timer must
-    /// move (the dedup window got its first frame).
-    pub fn route_datagrams<'a>(
+    /// Routes one received datagram right away on the caller's task (see the module comment): it
+    /// is whole frames (`end_of_input`). `now` is read once per receive batch, not per datagram;
+    /// `notes` are what the socket said beside the bytes. Wakes the router task only when its
+    /// timer must move (the dedup window got its first frame).
+    pub fn route_datagram(
         &self,
-        datagrams: impl IntoIterator<Item = &'a [u8]>,
+        now: Instant,
+        datagram: &[u8],
+        notes: DatagramNotes,
     ) -> Result<(), RouterClosed> {
         let mut service = self.service.lock()?;
         let due_before = service.core.poll_timeout();
-        let now = service.epoch.instant();
-        for datagram in datagrams {
-            service.core.handle_bytes(now, self.link, datagram, true);
-            service.deliver_all();
+        let now = service.epoch.at(now);
+        if notes.truncated {
+            service.core.count_rx_truncated(self.link);
         }
+        if notes.kernel_drops > 0 {
+            service.core.count_rx_overflow(self.link, notes.kernel_drops);
+        }
+        service.core.handle_bytes(now, self.link, datagram, true);
+        service.deliver_all();
         if service.core.poll_timeout() != due_before {
             self.wake.notify_one();
         }
@@ -213,9 +230,17 @@ enum Control {
 #[derive(Debug, Clone)]
 pub struct RouterHandle {
     control: mpsc::Sender<Control>,
+    /// The router's UDP thread's runtime, if it has one ([`crate::datagram_thread`]).
+    datagram: Option<tokio::runtime::Handle>,
 }
 
 impl RouterHandle {
+    /// The runtime datagram (UDP) links run on: the router's UDP thread, or the current runtime
+    /// where there is none ([`crate::datagram_thread`]).
+    pub fn datagram_runtime(&self) -> tokio::runtime::Handle {
+        self.datagram.clone().unwrap_or_else(tokio::runtime::Handle::current)
+    }
+
     /// Adds a routing link whose frames go to `sink`; its received bytes go into the returned
     /// input, a queue of its own.
     pub async fn attach(
@@ -296,15 +321,24 @@ pub struct Router {
     handle: RouterHandle,
     shutdown: watch::Sender<bool>,
     task: JoinHandle<()>,
+    datagram_thread: Option<DatagramThread>,
 }
 
 impl Router {
-    /// Starts the router task on the current tokio runtime.
+    /// Starts the router task on the current tokio runtime, and on a multi-thread runtime the UDP
+    /// thread its UDP links will run on ([`crate::datagram_thread`]).
     pub fn spawn(options: ServiceOptions) -> Router {
         let (control_tx, control_rx) = mpsc::channel(CONTROL_QUEUE_LEN);
         let (shutdown, shutdown_rx) = watch::channel(false);
         let task = tokio::spawn(run(options, control_rx, shutdown_rx));
-        Router { handle: RouterHandle { control: control_tx }, shutdown, task }
+        let datagram_thread = DatagramThread::start_if_multi_thread();
+        let datagram = datagram_thread.as_ref().map(|thread| thread.handle().clone());
+        Router {
+            handle: RouterHandle { control: control_tx, datagram },
+            shutdown,
+            task,
+            datagram_thread,
+        }
     }
 
     pub fn handle(&self) -> RouterHandle {
@@ -322,6 +356,10 @@ impl Router {
     pub async fn shutdown(self) {
         let _ = self.shutdown.send(true);
         let _ = self.task.await;
+        if let Some(thread) = self.datagram_thread {
+            // The UDP links end with their thread's runtime (sockets closed when this returns).
+            let _ = tokio::task::spawn_blocking(move || thread.stop()).await;
+        }
     }
 }
 

@@ -214,8 +214,9 @@ fn a_request_from_a_ground_station_decodes() {
 
 #[test]
 fn flush_gives_up_a_pending_candidate_and_finds_the_frame_behind_it() {
-    // a fake STX claiming a 200-byte DISTANCE_SENSOR... then a real, short frame
-    let mut stream = vec![0xFD, 200, 0, 0, 0, 1, 1, 132, 0, 0];
+    // a fake STX claiming a 200-byte ENCAPSULATED_DATA (at most 255 bytes)... then a real, short
+    // frame
+    let mut stream = vec![0xFD, 200, 0, 0, 0, 1, 1, 131, 0, 0];
     stream.extend(frame(&heartbeat(5), 0));
     let mut decoder = Decoder::new();
     assert!(decoder.feed(&stream).next().is_none(), "the fake candidate waits for 212 bytes");

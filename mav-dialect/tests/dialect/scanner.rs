@@ -6,7 +6,7 @@
 
 use propsonar_dialect::frame::{frame_crc, HEADER_LEN_V2, IFLAG_SIGNED, SIGNATURE_LEN};
 use propsonar_dialect::frame_view::{is_magic, payload_len_possible, Header};
-use propsonar_dialect::propsonar::{MavState, HEARTBEAT_DATA};
+use propsonar_dialect::propsonar::{MavState, DISTANCE_SENSOR_DATA, HEARTBEAT_DATA};
 use propsonar_dialect::scanner::{Rejection, MAX_STEPS_PER_BYTE};
 use propsonar_dialect::{
     distance_sensor_from_estimate, encode, sensor_heartbeat, CrcExtras, DialectCrcExtras,
@@ -266,8 +266,9 @@ fn decoder_policy_matches_the_naive_reference_on_seeded_noise() {
 
 #[test]
 fn router_policy_does_not_wait_behind_a_false_start() {
-    // A fake v2 header announcing 255 payload bytes, then one real frame; no end of input.
-    let noise = [0xFD, 0xFF, 0x00, 0x00, 0x00, 0x01, 0x01, 0x00, 0x00, 0x00];
+    // A fake v2 header announcing 255 payload bytes of ENCAPSULATED_DATA (131: a length it may
+    // have), then one real frame; no end of input.
+    let noise = [0xFD, 0xFF, 0x00, 0x00, 0x00, 0x01, 0x01, 131, 0x00, 0x00];
     let real = catalogue(3)[1].clone();
     let stream = [&noise[..], &real].concat();
     let mut scanner = Scanner::new(ScanPolicy::ROUTER);
@@ -303,30 +304,65 @@ fn router_policy_passes_cleanly_framed_unknown_ids_unchecked() {
     assert!(stream.iter().filter(|&&b| is_magic(b)).count() >= 3);
 }
 
-#[test]
-fn a_mavlink1_frame_with_a_length_its_message_cannot_have_is_rejected_before_its_checksum() {
-    // A v1 HEARTBEAT (9 payload bytes) grown to 12 bytes, its checksum recomputed: well formed
-    // but impossible (MAVLink 1 carries exactly the base fields).
-    let mut grown = catalogue(2)[0].clone();
-    let crc_at = grown.len() - 2;
-    grown.truncate(crc_at);
-    grown.extend([0, 0, 0]);
-    grown[1] = 12;
-    let crc = frame_crc(&grown[1..], <HEARTBEAT_DATA as MessageData>::EXTRA_CRC);
+/// `frame` (unsigned, either version) with its payload cut or zero-padded to `payload_len` bytes
+/// and its checksum recomputed with `crc_extra`: well formed, whatever the length.
+fn with_payload_len(frame: &[u8], payload_len: u8, crc_extra: u8) -> Vec<u8> {
+    let header_len = Header::parse(frame).expect("a frame").header_len();
+    let mut grown = frame[..header_len].to_vec();
+    let payload = &frame[header_len..frame.len() - 2];
+    grown.extend((0..usize::from(payload_len)).map(|i| payload.get(i).copied().unwrap_or(0)));
+    grown[1] = payload_len;
+    let crc = frame_crc(&grown[1..], crc_extra);
     grown.extend(crc.to_le_bytes());
-    let real = catalogue(2)[0].clone();
+    grown
+}
+
+/// `impossible` is rejected by its length with no checksum computed, and `real` after it is found.
+fn assert_rejected_by_length(impossible: &[u8], msg_id: u32, real: &[u8]) {
+    let payload_len = impossible[1];
+    let stream = [impossible, real].concat();
     for policy in [ScanPolicy::ROUTER, ScanPolicy::DECODER] {
         let mut scanner = Scanner::new(policy);
-        scanner.push(&[&grown[..], &real].concat());
+        scanner.push(&stream);
         let first = scanner.next(&EXTRAS, true);
         assert_eq!(
             first,
-            Some(Scanned::Rejected(Rejection::BadLength { msg_id: 0, payload_len: 12 })),
+            Some(Scanned::Rejected(Rejection::BadLength { msg_id, payload_len })),
             "{policy:?}"
         );
         let steps_before_real = scanner.steps();
         assert!(steps_before_real <= 2, "{policy:?}: {steps_before_real} steps: no checksum");
-        let (got, _) = scan(policy, &[&grown[..], &real].concat());
-        assert_eq!(got, vec![(real.clone(), true)], "{policy:?}");
+        let (got, _) = scan(policy, &stream);
+        assert_eq!(got, vec![(real.to_vec(), true)], "{policy:?}");
+    }
+}
+
+#[test]
+fn a_mavlink1_frame_with_a_length_its_message_cannot_have_is_rejected_before_its_checksum() {
+    // A v1 HEARTBEAT (9 payload bytes) grown to 12 bytes, its checksum recomputed: well formed
+    // but impossible (MAVLink 1 carries exactly the base fields).
+    let extra = <HEARTBEAT_DATA as MessageData>::EXTRA_CRC;
+    let grown = with_payload_len(&catalogue(2)[0], 12, extra);
+    assert_rejected_by_length(&grown, 0, &catalogue(2)[0]);
+}
+
+#[test]
+fn a_mavlink2_frame_longer_than_its_message_is_rejected_before_its_checksum() {
+    // A v2 HEARTBEAT (9 bytes, no extensions) grown to 10, and a DISTANCE_SENSOR (14 base bytes
+    // + 25 of extensions) grown to 40, checksums recomputed: one byte more than the message has.
+    let heartbeat = catalogue(3)[1].clone();
+    assert_eq!(Header::parse(&heartbeat).map(|h| h.version), Ok(MavlinkVersion::V2));
+    let extra = <HEARTBEAT_DATA as MessageData>::EXTRA_CRC;
+    assert_rejected_by_length(&with_payload_len(&heartbeat, 10, extra), 0, &heartbeat);
+    let distance = catalogue(3)[2].clone();
+    let extra = <DISTANCE_SENSOR_DATA as MessageData>::EXTRA_CRC;
+    assert_rejected_by_length(&with_payload_len(&distance, 40, extra), 132, &heartbeat);
+    // Every length up to the maximum is checksummed and accepted (trailing zeros are trimmed,
+    // never required), so the check refuses nothing a sender may send.
+    for payload_len in 1..=39 {
+        let frame = with_payload_len(&distance, payload_len, extra);
+        assert_eq!(EXTRAS.max_payload_len(132), Some(39));
+        let (got, _) = scan(ScanPolicy::DECODER, &frame);
+        assert_eq!(got, vec![(frame.clone(), true)], "DISTANCE_SENSOR with {payload_len} bytes");
     }
 }

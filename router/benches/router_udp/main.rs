@@ -5,8 +5,8 @@
 //!
 //! Topology for both: sender -> UDP server endpoint "a" -> router -> UDP server endpoint "b" ->
 //! receiver, all on 127.0.0.1. propsonar's router runs in this process as `propsonar run` sets it
-//! up (two `udp-server` links on a 2-worker tokio runtime); its CPU time is that of its worker
-//! threads only (not the load generator's). mavlink-routerd runs as a child process; its CPU time
+//! up (two `udp-server` links on a 2-worker tokio runtime, the links on the router's UDP thread);
+//! its CPU time is that of its worker threads and UDP thread only (not the load generator's). mavlink-routerd runs as a child process; its CPU time
 //! is that of all its threads. The two run one after the other, never at once. Heap allocations
 //! on propsonar's router threads are counted too (per forwarded frame).
 
@@ -34,6 +34,8 @@ const WORKER_THREADS: usize = 2;
 /// Name of the in-process router's worker threads (whose CPU time is the router's); Linux keeps
 /// 15 bytes of a thread name.
 const ROUTER_THREAD: &str = "router-worker";
+/// The router's UDP thread (its UDP links run there), counted as the router's too.
+const UDP_THREAD: &str = propsonar_router::datagram_thread::THREAD_NAME;
 #[global_allocator]
 static ALLOCATOR: alloc_count::Counting = alloc_count::Counting;
 
@@ -66,7 +68,8 @@ fn free_port() -> SocketAddr {
     UdpSocket::bind("127.0.0.1:0").and_then(|s| s.local_addr()).expect("free port")
 }
 
-/// propsonar's router with two UDP server links on `runtime`.
+/// propsonar's router with two UDP server links on `runtime` (they run on the router's UDP
+/// thread, whose allocations are counted too).
 fn start_propsonar(runtime: &tokio::runtime::Runtime, a: SocketAddr, b: SocketAddr) -> Router {
     runtime.block_on(async {
         let router = Router::spawn(ServiceOptions {
@@ -74,6 +77,8 @@ fn start_propsonar(runtime: &tokio::runtime::Runtime, a: SocketAddr, b: SocketAd
             status_interval: Duration::ZERO,
             tlog: None,
         });
+        let udp_thread = router.handle().datagram_runtime();
+        udp_thread.spawn(async { alloc_count::mark_this_thread() }).await.expect("UDP thread");
         for (name, addr) in [("a", a), ("b", b)] {
             let mut config = LinkConfig::new(LinkSpec::UdpServer { bind: addr });
             config.name = name.into();
@@ -181,7 +186,9 @@ fn main() {
         name: "propsonar",
         into: a,
         out: b,
-        cpu: Box::new(move || cpu::threads_cpu(own_pid, |name| name == ROUTER_THREAD)),
+        cpu: Box::new(move || {
+            cpu::threads_cpu(own_pid, |name| name == ROUTER_THREAD || name == UDP_THREAD)
+        }),
         allocations: Box::new(|| Some(alloc_count::router_allocations())),
     };
     if let Err(e) = measure(&propsonar, epoch, &mut rows) {

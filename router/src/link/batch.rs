@@ -3,6 +3,11 @@
 //! recvmmsg's message headers hold raw pointers (not `Send`, so not in a task's state): each
 //! thread keeps one set, allocated once, used only within a call.
 //!
+//! Beside the bytes, each datagram's [`DatagramNotes`]: whether it was longer than the buffer
+//! (MSG_TRUNC: counted as truncated, not silently cut) and how many datagrams the kernel dropped
+//! on the socket since the last report (SO_RXQ_OVFL, enabled by [`enable_drop_counts`]; the
+//! kernel reports its running count on each datagram, this keeps the last one seen).
+//!
 //! A short batch (fewer than [`BATCH`] datagrams) means the socket is drained: [`receive`] tells
 //! tokio so at once (as WouldBlock, which clears the socket's readiness) instead of spending one
 //! more, empty, system call per wake-up to learn it. A datagram arriving after the receive sets
@@ -14,10 +19,13 @@ use std::net::SocketAddr;
 use tokio::io::Interest;
 use tokio::net::UdpSocket;
 
+use crate::DatagramNotes;
+
 /// Datagrams taken per call at most.
 pub const BATCH: usize = 16;
 /// Bytes kept of one datagram. MAVLink datagrams are far smaller (mavlink-router reads at most
-/// 1120 bytes of one); a longer one loses its tail, and with it only the frames in that tail.
+/// 1120 bytes of one); a longer one loses its tail, and with it only the frames in that tail
+/// (counted: [`DatagramNotes::truncated`]).
 pub const DATAGRAM_LEN: usize = 8192;
 
 /// Receive buffers and what the last [`DatagramBatch::recv`] put in them.
@@ -25,13 +33,33 @@ pub struct DatagramBatch {
     buffers: Box<[[u8; DATAGRAM_LEN]; BATCH]>,
     lens: [usize; BATCH],
     from: [Option<SocketAddr>; BATCH],
+    notes: [DatagramNotes; BATCH],
+    /// The kernel's running count of datagrams dropped on the socket, as last reported.
+    kernel_drops: u32,
     count: usize,
+}
+
+/// Asks the kernel to report its count of datagrams dropped on `socket` (full receive buffer)
+/// with each datagram (SO_RXQ_OVFL). Linux only; elsewhere drops go uncounted.
+pub fn enable_drop_counts(socket: &std::net::UdpSocket) -> std::io::Result<()> {
+    #[cfg(target_os = "linux")]
+    nix::sys::socket::setsockopt(socket, nix::sys::socket::sockopt::RxqOvfl, &1)?;
+    let _ = socket;
+    Ok(())
+}
+
+#[cfg(target_os = "linux")]
+type Headers = nix::sys::socket::MultiHeaders<nix::sys::socket::SockaddrStorage>;
+
+/// recvmmsg headers with room for the SO_RXQ_OVFL count of each datagram.
+#[cfg(target_os = "linux")]
+fn headers() -> Headers {
+    Headers::preallocate(BATCH, Some(nix::cmsg_space!(u32)))
 }
 
 #[cfg(target_os = "linux")]
 thread_local! {
-    static HEADERS: std::cell::RefCell<nix::sys::socket::MultiHeaders<nix::sys::socket::SockaddrStorage>> =
-        std::cell::RefCell::new(nix::sys::socket::MultiHeaders::preallocate(BATCH, None));
+    static HEADERS: std::cell::RefCell<Headers> = std::cell::RefCell::new(headers());
 }
 
 impl std::fmt::Debug for DatagramBatch {
@@ -52,6 +80,8 @@ impl DatagramBatch {
             buffers: Box::new([[0; DATAGRAM_LEN]; BATCH]),
             lens: [0; BATCH],
             from: [None; BATCH],
+            notes: [DatagramNotes::default(); BATCH],
+            kernel_drops: 0,
             count: 0,
         }
     }
@@ -60,24 +90,44 @@ impl DatagramBatch {
     /// many datagrams. Call from `UdpSocket::try_io` so tokio learns when the socket is drained.
     #[cfg(target_os = "linux")]
     pub fn recv(&mut self, socket: &UdpSocket) -> std::io::Result<usize> {
-        use nix::sys::socket::{recvmmsg, MsgFlags};
+        use nix::sys::socket::{recvmmsg, ControlMessageOwned, MsgFlags};
         use std::io::IoSliceMut;
         use std::os::fd::AsRawFd;
 
         let (buffers, lens, from) = (&mut self.buffers, &mut self.lens, &mut self.from);
+        let (notes, kernel_drops) = (&mut self.notes, &mut self.kernel_drops);
         let count = HEADERS.with_borrow_mut(|headers| {
             let mut slices = buffers.each_mut().map(|b| [IoSliceMut::new(&mut b[..])]);
             let flags = MsgFlags::MSG_DONTWAIT;
             let received = recvmmsg(socket.as_raw_fd(), headers, slices.iter_mut(), flags, None)
                 .map_err(std::io::Error::from)?;
-            let mut count = 0;
+            let (mut count, mut control_cut) = (0, false);
             for (i, message) in received.enumerate() {
+                control_cut |= message.flags.contains(MsgFlags::MSG_CTRUNC);
                 lens[i] = message.bytes.min(DATAGRAM_LEN);
+                let mut dropped = *kernel_drops;
+                for cmsg in message.cmsgs().into_iter().flatten() {
+                    if let ControlMessageOwned::RxqOvfl(count) = cmsg {
+                        dropped = count;
+                    }
+                }
+                notes[i] = DatagramNotes {
+                    truncated: message.flags.contains(MsgFlags::MSG_TRUNC),
+                    kernel_drops: u64::from(dropped.wrapping_sub(*kernel_drops)),
+                };
+                *kernel_drops = dropped;
                 from[i] = message.address.and_then(|a| match a.as_sockaddr_in() {
                     Some(v4) => Some(SocketAddr::from(*v4)),
                     None => a.as_sockaddr_in6().map(|v6| SocketAddr::from(*v6)),
                 });
                 count = i + 1;
+            }
+            if control_cut {
+                // The kernel writes each header's used control length back and nix never resets
+                // it: a header that once got no count has no room for one. Drops make every
+                // datagram carry the count (the length then stays), so this happens once, when
+                // the first drops appear; the count is a running total, so none is lost.
+                *headers = self::headers();
             }
             Ok::<usize, std::io::Error>(count)
         })?;
@@ -90,6 +140,7 @@ impl DatagramBatch {
     pub fn recv(&mut self, socket: &UdpSocket) -> std::io::Result<usize> {
         let (n, from) = socket.try_recv_from(&mut self.buffers[0])?;
         self.lens[0] = n;
+        self.notes[0] = DatagramNotes::default();
         self.from[0] = Some(from);
         self.count = 1;
         Ok(1)
@@ -100,10 +151,11 @@ impl DatagramBatch {
         cfg!(target_os = "linux") && self.count < BATCH
     }
 
-    /// The datagrams of the last receive, with their senders (a sender the kernel did not
-    /// report is skipped).
-    pub fn datagrams(&self) -> impl Iterator<Item = (&[u8], SocketAddr)> + '_ {
-        (0..self.count).filter_map(|i| Some((&self.buffers[i][..self.lens[i]], self.from[i]?)))
+    /// The datagrams of the last receive, with their senders and notes (a sender the kernel did
+    /// not report is skipped).
+    pub fn datagrams(&self) -> impl Iterator<Item = (&[u8], SocketAddr, DatagramNotes)> + '_ {
+        (0..self.count)
+            .filter_map(|i| Some((&self.buffers[i][..self.lens[i]], self.from[i]?, self.notes[i])))
     }
 }
 

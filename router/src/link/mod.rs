@@ -72,6 +72,17 @@ impl LinkConfig {
     }
 }
 
+/// A UDP socket bound to `bind`, registered with `runtime` (the router's UDP thread, see
+/// [`crate::datagram_thread`]), with the kernel's drop counts on (SO_RXQ_OVFL, Linux).
+fn udp_socket(bind: SocketAddr, runtime: &tokio::runtime::Handle) -> io::Result<UdpSocket> {
+    // A UDP bind does not block: no need to hand it to a blocking thread.
+    let socket = std::net::UdpSocket::bind(bind)?;
+    socket.set_nonblocking(true)?;
+    batch::enable_drop_counts(&socket)?;
+    let _entered = runtime.enter();
+    UdpSocket::from_std(socket)
+}
+
 /// Opens what must exist at start (server sockets: a port in use is an error now, not later) and
 /// spawns the link task. Serial ports and TCP clients may be absent at start: they keep retrying.
 pub async fn start(config: LinkConfig, router: RouterHandle) -> io::Result<JoinHandle<()>> {
@@ -84,8 +95,10 @@ pub async fn start(config: LinkConfig, router: RouterHandle) -> io::Result<JoinH
             tokio::spawn(serial::run(device, baud, options, router))
         }
         LinkSpec::UdpServer { bind } => {
-            let socket = UdpSocket::bind(bind).await.map_err(|e| with_context(e, "cannot bind"))?;
-            tokio::spawn(udp::run_server(Arc::new(socket), options, config.peer_timeout, router))
+            let runtime = router.datagram_runtime();
+            let socket = udp_socket(bind, &runtime).map_err(|e| with_context(e, "cannot bind"))?;
+            let peer_timeout = config.peer_timeout;
+            runtime.spawn(udp::run_server(Arc::new(socket), options, peer_timeout, router))
         }
         LinkSpec::UdpClient { remote } => {
             let any: SocketAddr = if remote.is_ipv4() {
@@ -93,8 +106,9 @@ pub async fn start(config: LinkConfig, router: RouterHandle) -> io::Result<JoinH
             } else {
                 (Ipv6Addr::UNSPECIFIED, 0).into()
             };
-            let socket = UdpSocket::bind(any).await.map_err(|e| with_context(e, "cannot bind"))?;
-            tokio::spawn(udp::run_client(Arc::new(socket), remote, options, router))
+            let runtime = router.datagram_runtime();
+            let socket = udp_socket(any, &runtime).map_err(|e| with_context(e, "cannot bind"))?;
+            runtime.spawn(udp::run_client(Arc::new(socket), remote, options, router))
         }
         LinkSpec::TcpServer { bind } => {
             let listener =

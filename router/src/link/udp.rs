@@ -6,9 +6,10 @@
 //! queue and its own quota ([`PEER_QUEUE_LEN`]) in the shared output queue, so a crowd of fake or
 //! flooding peers costs the real one nothing.
 //!
-//! Speed: a received datagram is routed on this task (no hop through the router task's queues)
-//! and frames for UDP peers leave from their socket at once ([`LinkSink::Datagram`]); this task
-//! sends only what would have blocked.
+//! Speed: the UDP links run on the router's UDP thread ([`crate::datagram_thread`]); datagrams
+//! are received in batches (both server and client), routed on this task (no hop through the
+//! router task's queues, one clock read per batch) and frames for UDP peers leave from their
+//! socket at once ([`LinkSink::Datagram`]); this task sends only what would have blocked.
 
 use std::collections::HashMap;
 use std::net::SocketAddr;
@@ -98,16 +99,17 @@ impl Server {
         }
     }
 
-    /// Admits the senders of, and routes, every datagram of the last receive.
+    /// Admits the senders of, and routes, every datagram of the last receive (the clock read
+    /// once for the batch).
     async fn route(&mut self, batch: &DatagramBatch) -> Result<(), RouterClosed> {
         let now = Instant::now();
-        for (datagram, peer) in batch.datagrams() {
+        for (datagram, peer, notes) in batch.datagrams() {
             if !self.admit(peer, now).await? {
                 continue;
             }
             let Some(entry) = self.peers.get_mut(&peer) else { continue };
             entry.heard = now;
-            entry.input.route_datagrams([datagram])?;
+            entry.input.route_datagram(now, datagram, notes)?;
         }
         Ok(())
     }
@@ -139,14 +141,9 @@ pub async fn run_server(
                     return;
                 }
                 for _ in 0..BATCHES_PER_WAKE {
-                    let drained = match batch::receive(&socket, &mut batch) {
-                        Ok(drained) => drained,
-                        Err(e) if e.kind() == ErrorKind::WouldBlock => break,
-                        // ICMP errors from earlier sends surface here on some systems: not fatal.
-                        Err(e) => {
-                            tracing::debug!(link = %server.options.name, "udp receive error: {e}");
-                            break;
-                        }
+                    let Some(drained) = receive_batch(&socket, &mut batch, &server.options.name)
+                    else {
+                        break;
                     };
                     if server.route(&batch).await.is_err() {
                         return;
@@ -181,6 +178,20 @@ pub async fn run_server(
     }
 }
 
+/// One receive into `batch`: `Some(drained)`, or `None` if there was nothing to read or an error
+/// (logged, not fatal: ICMP errors from earlier sends, such as a refused send while nobody
+/// listened yet, surface here).
+fn receive_batch(socket: &UdpSocket, batch: &mut DatagramBatch, link: &str) -> Option<bool> {
+    match batch::receive(socket, batch) {
+        Ok(drained) => Some(drained),
+        Err(e) if e.kind() == ErrorKind::WouldBlock => None,
+        Err(e) => {
+            tracing::debug!(link, "udp receive error: {e}");
+            None
+        }
+    }
+}
+
 /// The peer silent longest, if it has been silent for at least [`PEER_EVICT_IDLE`].
 fn evictable(peers: &HashMap<SocketAddr, Peer>, now: Instant) -> Option<SocketAddr> {
     peers
@@ -202,19 +213,24 @@ pub async fn run_client(
     let queue = Box::new(LinkSink::Frames(tx));
     let sink = LinkSink::Datagram { socket: socket.clone(), peer: remote, queue };
     let Ok(input) = router.attach(options, sink).await else { return };
-    // Largest UDP payload (IPv4): the client reads one datagram at a time and never truncates.
-    let mut buf = vec![0u8; 65_536];
+    let mut batch = DatagramBatch::new();
     loop {
         tokio::select! {
-            received = socket.recv_from(&mut buf) => {
-                match received {
-                    Ok((n, _)) => {
-                        if input.route_datagrams([&buf[..n]]).is_err() {
+            ready = socket.readable() => {
+                if ready.is_err() {
+                    return;
+                }
+                for _ in 0..BATCHES_PER_WAKE {
+                    let Some(drained) = receive_batch(&socket, &mut batch, &name) else { break };
+                    let now = Instant::now();
+                    for (datagram, _, notes) in batch.datagrams() {
+                        if input.route_datagram(now, datagram, notes).is_err() {
                             return;
                         }
                     }
-                    // A refused earlier send (nobody listening yet) is reported here: keep going.
-                    Err(e) => tracing::debug!(link = %name, "udp receive error: {e}"),
+                    if drained {
+                        break;
+                    }
                 }
             }
             frame = outbound.recv() => {

@@ -1,12 +1,13 @@
 //! What the router must know per message id without decoding payloads: the crc_extra byte that seeds
 //! the checksum, the payload offsets of target_system / target_component (as mavlink-router's
-//! generated `mavlink_msg_entry_t` table has them) and the MAVLink 1 payload length (which lets the
-//! scanner reject a candidate by its header, before any checksum).
+//! generated `mavlink_msg_entry_t` table has them) and the payload lengths a frame may announce (MAVLink
+//! 1: the base fields; MAVLink 2: at most base plus extensions), which let the scanner reject a
+//! candidate by its header, before any checksum.
 
 use std::collections::HashMap;
 use std::sync::OnceLock;
 
-use propsonar_dialect::frame_view::{CrcExtras, DialectCrcExtras};
+use propsonar_dialect::frame_view::{CrcExtras, DialectCrcExtras, DialectLengths};
 use propsonar_dialect::mavlink_core::{MavlinkVersion, Message};
 
 /// Value written into a target field while probing for its offset (any nonzero byte would do).
@@ -25,6 +26,8 @@ pub struct MessageInfo {
     pub target_component_offset: Option<u8>,
     /// Payload length of a MAVLink 1 frame of this message (its base fields), if known.
     pub v1_payload_len: Option<u8>,
+    /// Largest payload of a MAVLink 2 frame of this message (base plus extensions), if known.
+    pub max_payload_len: Option<u8>,
 }
 
 /// Message id -> [`MessageInfo`] for every message of a dialect.
@@ -52,13 +55,14 @@ impl MessageTable {
     /// Builds the table of a generated dialect: crc_extra from the generated code, and the target
     /// offsets found by serialising each message's default with a marked target field and seeing
     /// which payload byte changes (the generated field order is the wire order).
-    pub fn from_dialect<M: Message>(ids: &[u32]) -> Self {
+    pub fn from_dialect<M: Message + DialectLengths>(ids: &[u32]) -> Self {
         let entries = ids.iter().filter_map(|&id| {
             let info = MessageInfo {
                 crc_extra: M::extra_crc(id),
                 target_system_offset: probe_offset::<M>(id, |m| m.target_system_id_mut())?,
                 target_component_offset: probe_offset::<M>(id, |m| m.target_component_id_mut())?,
                 v1_payload_len: DialectCrcExtras::<M>::new().v1_payload_len(id),
+                max_payload_len: M::max_payload_len(id),
             };
             Some((id, info))
         });
@@ -91,6 +95,11 @@ impl CrcExtras for MessageTable {
     #[inline]
     fn v1_payload_len(&self, msg_id: u32) -> Option<u8> {
         self.get(msg_id).and_then(|info| info.v1_payload_len)
+    }
+
+    #[inline]
+    fn max_payload_len(&self, msg_id: u32) -> Option<u8> {
+        self.get(msg_id).and_then(|info| info.max_payload_len)
     }
 }
 

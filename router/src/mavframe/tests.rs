@@ -45,15 +45,17 @@ const DISTANCE_SENSOR_SIGNED: [u8; 39] = [
 
 /// crc_extra and target offsets of the messages above, as common.xml defines them.
 pub(crate) fn literal_table() -> MessageTable {
-    let plain = |crc_extra, v1_len| MessageInfo {
+    let plain = |crc_extra, v1_len, max_len| MessageInfo {
         crc_extra,
         target_system_offset: None,
         target_component_offset: None,
         v1_payload_len: Some(v1_len),
+        max_payload_len: Some(max_len),
     };
     MessageTable::from_entries([
-        (0, plain(50, 9)),
-        (132, plain(85, 14)),
+        (0, plain(50, 9, 9)),
+        // DISTANCE_SENSOR: 14 base bytes, 25 of extensions.
+        (132, plain(85, 14, 39)),
         (
             76,
             MessageInfo {
@@ -61,6 +63,7 @@ pub(crate) fn literal_table() -> MessageTable {
                 target_system_offset: Some(30),
                 target_component_offset: Some(31),
                 v1_payload_len: Some(33),
+                max_payload_len: Some(33),
             },
         ),
     ])
@@ -302,6 +305,7 @@ fn dialect_table_matches_common_xml() {
             target_system_offset: None,
             target_component_offset: None,
             v1_payload_len: Some(9),
+            max_payload_len: Some(9),
         })
     );
     // COMMAND_LONG: target_system/target_component after 7 floats and the u16 command.
