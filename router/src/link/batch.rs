@@ -39,6 +39,25 @@ pub struct DatagramBatch {
     count: usize,
 }
 
+/// Bytes of receive buffer asked for on each UDP socket: a burst, or the thread being scheduled
+/// out on a loaded machine, queues in the kernel instead of being dropped (the kernel doubles it
+/// for its bookkeeping and charges about 1 KB per small datagram: some 2000 of them, 0.2 s at 10k
+/// frames/s). Linux caps it at net.core.rmem_max; drops beyond are counted
+/// ([`enable_drop_counts`]).
+pub const RECEIVE_BUFFER: usize = 1 << 20;
+
+/// Asks for a [`RECEIVE_BUFFER`] receive buffer on `socket` (best effort: the system's default
+/// stays if refused). Linux only.
+pub fn enlarge_receive_buffer(socket: &std::net::UdpSocket) {
+    #[cfg(target_os = "linux")]
+    if let Err(e) =
+        nix::sys::socket::setsockopt(socket, nix::sys::socket::sockopt::RcvBuf, &RECEIVE_BUFFER)
+    {
+        tracing::debug!("SO_RCVBUF {RECEIVE_BUFFER}: {e}");
+    }
+    let _ = socket;
+}
+
 /// Asks the kernel to report its count of datagrams dropped on `socket` (full receive buffer)
 /// with each datagram (SO_RXQ_OVFL). Linux only; elsewhere drops go uncounted.
 pub fn enable_drop_counts(socket: &std::net::UdpSocket) -> std::io::Result<()> {
@@ -181,5 +200,82 @@ pub fn receive(socket: &UdpSocket, batch: &mut DatagramBatch) -> std::io::Result
             Err(e)
         }
         Ok(()) => Ok(false),
+    }
+}
+
+#[cfg(all(test, target_os = "linux"))]
+mod tests {
+    use super::*;
+
+    /// Receives everything queued on `socket` now: (datagrams, kernel drops, truncated ones).
+    async fn drain(socket: &UdpSocket, batch: &mut DatagramBatch) -> (u64, u64, u64) {
+        let (mut datagrams, mut drops, mut truncated) = (0, 0, 0);
+        loop {
+            socket.readable().await.expect("readable");
+            let drained = receive(socket, batch).expect("a receive");
+            for (_, _, notes) in batch.datagrams() {
+                datagrams += 1;
+                drops += notes.kernel_drops;
+                truncated += u64::from(notes.truncated);
+            }
+            if drained {
+                return (datagrams, drops, truncated);
+            }
+        }
+    }
+
+    fn receiver(receive_buffer: usize) -> UdpSocket {
+        let socket = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind");
+        nix::sys::socket::setsockopt(&socket, nix::sys::socket::sockopt::RcvBuf, &receive_buffer)
+            .expect("SO_RCVBUF");
+        enable_drop_counts(&socket).expect("SO_RXQ_OVFL");
+        socket.set_nonblocking(true).expect("nonblocking");
+        UdpSocket::from_std(socket).expect("a tokio socket")
+    }
+
+    #[tokio::test]
+    async fn datagrams_the_kernel_dropped_on_a_full_socket_are_all_counted() {
+        const SENT: u64 = 500;
+        let socket = receiver(4096);
+        let sender = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind");
+        let to = socket.local_addr().expect("bound");
+        for i in 0..SENT {
+            sender.send_to(&[i as u8; 200], to).expect("send");
+        }
+        let mut batch = DatagramBatch::new();
+        let (received, reported, _) = drain(&socket, &mut batch).await;
+        assert!(received > 0 && received < SENT, "{received} of {SENT} fit a 4 KB buffer");
+        // The kernel stamps each datagram with the drops before it, so the ones after the last
+        // queued datagram come with the next; the first of those finds no room for the count
+        // (see `recv`), the one after it brings the running total.
+        let mut reported_after = 0;
+        for _ in 0..2 {
+            sender.send_to(b"after", to).expect("send");
+            let (one_more, reported, _) = drain(&socket, &mut batch).await;
+            assert_eq!(one_more, 1);
+            reported_after += reported;
+        }
+        assert_eq!(
+            received + reported + reported_after,
+            SENT,
+            "every datagram received or counted"
+        );
+    }
+
+    #[tokio::test]
+    async fn a_datagram_longer_than_the_buffer_is_marked_truncated_and_kept_to_the_buffer() {
+        let socket = receiver(1 << 20);
+        let sender = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind");
+        let to = socket.local_addr().expect("bound");
+        sender.send_to(&vec![1u8; DATAGRAM_LEN + 1], to).expect("send");
+        sender.send_to(&vec![2u8; DATAGRAM_LEN], to).expect("send");
+        let mut batch = DatagramBatch::new();
+        socket.readable().await.expect("readable");
+        receive(&socket, &mut batch).expect("a receive");
+        let seen: Vec<(usize, u8, bool, u64)> = batch
+            .datagrams()
+            .map(|(bytes, _, notes)| (bytes.len(), bytes[0], notes.truncated, notes.kernel_drops))
+            .collect();
+        assert_eq!(seen, vec![(DATAGRAM_LEN, 1, true, 0), (DATAGRAM_LEN, 2, false, 0)]);
     }
 }

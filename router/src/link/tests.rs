@@ -153,3 +153,30 @@ async fn two_thousand_fake_udp_peers_cost_the_real_ground_station_no_frame() {
     assert!(gcs_links.len() <= MAX_UDP_PEERS, "{} peers admitted", gcs_links.len());
     router.shutdown().await;
 }
+
+#[tokio::test(start_paused = true)]
+async fn a_datagram_longer_than_the_receive_buffer_is_counted_as_truncated_not_parsed_whole() {
+    let (router, radio, gcs) = two_servers().await;
+    let handle = router.handle();
+    let (autopilot, ground) = autopilot_and_gcs(&handle, radio, gcs).await;
+    // A frame inside the kept part, one beyond it: only the first can be routed.
+    let long = 2 * super::batch::DATAGRAM_LEN;
+    let mut datagram = heartbeat(7, AUTOPILOT.0, AUTOPILOT.1);
+    datagram.resize(long - 100, 0);
+    datagram.extend(heartbeat(8, AUTOPILOT.0, AUTOPILOT.1));
+    autopilot.send(&datagram).await.expect("send");
+    let first = next_from(&ground, AUTOPILOT.0, LATENCY_BOUND).await;
+    assert_eq!(first.and_then(|f| f.get(4).copied()), Some(7));
+    let beat = heartbeat(9, AUTOPILOT.0, AUTOPILOT.1);
+    autopilot.send(&beat).await.expect("send");
+    assert_eq!(next_from(&ground, AUTOPILOT.0, LATENCY_BOUND).await, Some(beat), "not seq 8");
+    let radio_links = counters_of(&handle, "radio/").await;
+    let truncated: Vec<u64> = radio_links.iter().map(|c| c.rx_truncated).collect();
+    assert_eq!(truncated, vec![1], "{radio_links:?}");
+    // The bytes kept of it: garbage but for the first frame, the cut tail not even that.
+    let frame_len = heartbeat(7, AUTOPILOT.0, AUTOPILOT.1).len();
+    let kept = (super::batch::DATAGRAM_LEN - frame_len) as u64;
+    assert_eq!(radio_links[0].garbage_bytes, kept);
+    assert!(radio_links[0].to_string().contains("truncated 1"), "{}", radio_links[0]);
+    router.shutdown().await;
+}
