@@ -11,10 +11,18 @@ for arg in "$@"; do
     [ "$previous" != "--crate-name" ] || crate="$arg"
     previous="$arg"
 done
+# The dialect crate gets edge coverage without comparison tracing: its generated per-id lookups
+# (crc_extra, payload lengths, default messages) are `match`es over ~470 ids that the scanner calls
+# per candidate, and a traced switch calls libFuzzer's compare hook once per case (over half of
+# the scanner target's time went there: 1.4-1.9k exec/s).
+no_cmp="${FUZZ_INSTRUMENT:-}"
+no_cmp="${no_cmp/-Cllvm-args=-sanitizer-coverage-trace-compares/}"
 # shellcheck disable=SC2086 # FUZZ_INSTRUMENT is a list of flags
 case "$crate" in
     propsonar_fuzz | scanner | router_core | dialect_decoder | firmware_input | config_loaders)
         exec clippy-driver "$@" -Dwarnings ${FUZZ_INSTRUMENT:-} ;;
+    propsonar_dialect)
+        exec "$@" $no_cmp ;;
     propsonar_* | toml | toml_edit | toml_datetime | winnow | serde_spanned)
         exec "$@" ${FUZZ_INSTRUMENT:-} ;;
     *) exec "$@" ;;

@@ -11,6 +11,7 @@ use propsonar_dialect::propsonar::{
     HEARTBEAT_DATA, PARAM_REQUEST_LIST_DATA, PARAM_REQUEST_READ_DATA, PARAM_SET_DATA,
     PARAM_VALUE_DATA, PROPSONAR_DELAY_SERIES_DATA, PROPSONAR_STATUS_DATA,
 };
+use propsonar_dialect::{DialectLengths, MavMessage};
 
 macro_rules! message_set {
     ($(#[$doc:meta])* $name:ident { $($variant:ident($data:ty)),+ $(,)? }) => {
@@ -63,6 +64,23 @@ macro_rules! message_set {
                 match id {
                     $(<$data as MessageData>::ID => <$data as MessageData>::EXTRA_CRC,)+
                     _ => 0,
+                }
+            }
+        }
+
+        /// The set's messages' payload lengths (the scanner rejects impossible ones before any
+        /// checksum): the full dialect's, for this set's ids only.
+        impl DialectLengths for $name {
+            fn v1_payload_len(id: u32) -> Option<u8> {
+                match id {
+                    $(<$data as MessageData>::ID => <MavMessage as DialectLengths>::v1_payload_len(id),)+
+                    _ => None,
+                }
+            }
+            fn max_payload_len(id: u32) -> Option<u8> {
+                match id {
+                    $(<$data as MessageData>::ID => <MavMessage as DialectLengths>::max_payload_len(id),)+
+                    _ => None,
                 }
             }
         }

@@ -39,25 +39,6 @@ pub struct DatagramBatch {
     count: usize,
 }
 
-/// Bytes of receive buffer asked for on each UDP socket: a burst, or the thread being scheduled
-/// out on a loaded machine, queues in the kernel instead of being dropped (the kernel doubles it
-/// for its bookkeeping and charges about 1 KB per small datagram: some 2000 of them, 0.2 s at 10k
-/// frames/s). Linux caps it at net.core.rmem_max; drops beyond are counted
-/// ([`enable_drop_counts`]).
-pub const RECEIVE_BUFFER: usize = 1 << 20;
-
-/// Asks for a [`RECEIVE_BUFFER`] receive buffer on `socket` (best effort: the system's default
-/// stays if refused). Linux only.
-pub fn enlarge_receive_buffer(socket: &std::net::UdpSocket) {
-    #[cfg(target_os = "linux")]
-    if let Err(e) =
-        nix::sys::socket::setsockopt(socket, nix::sys::socket::sockopt::RcvBuf, &RECEIVE_BUFFER)
-    {
-        tracing::debug!("SO_RCVBUF {RECEIVE_BUFFER}: {e}");
-    }
-    let _ = socket;
-}
-
 /// Asks the kernel to report its count of datagrams dropped on `socket` (full receive buffer)
 /// with each datagram (SO_RXQ_OVFL). Linux only; elsewhere drops go uncounted.
 pub fn enable_drop_counts(socket: &std::net::UdpSocket) -> std::io::Result<()> {

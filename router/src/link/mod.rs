@@ -73,14 +73,12 @@ impl LinkConfig {
 }
 
 /// A UDP socket bound to `bind`, registered with `runtime` (the router's UDP thread, see
-/// [`crate::datagram_thread`]), with the kernel's drop counts on (SO_RXQ_OVFL, Linux) and a
-/// receive buffer of [`batch::RECEIVE_BUFFER`] (as far as the system allows).
+/// [`crate::datagram_thread`]), with the kernel's drop counts on (SO_RXQ_OVFL, Linux).
 fn udp_socket(bind: SocketAddr, runtime: &tokio::runtime::Handle) -> io::Result<UdpSocket> {
     // A UDP bind does not block: no need to hand it to a blocking thread.
     let socket = std::net::UdpSocket::bind(bind)?;
     socket.set_nonblocking(true)?;
     batch::enable_drop_counts(&socket)?;
-    batch::enlarge_receive_buffer(&socket);
     let _entered = runtime.enter();
     UdpSocket::from_std(socket)
 }
