@@ -91,7 +91,7 @@ pub fn parse_geometry(text: &str, name: &str) -> Result<Geometry, GeometryFileEr
 
 /// The decoder's first line, prefixed with the line number and, when the message does not name
 /// it, the key of the offending line (or `propeller` for an error inside the propeller tables).
-fn one_line(e: &toml::de::Error, text: &str) -> String {
+pub(crate) fn one_line(e: &toml::de::Error, text: &str) -> String {
     let msg = e.message().lines().next().unwrap_or("invalid TOML").trim().to_string();
     let Some(span) = e.span() else { return msg };
     let start = span.start.min(text.len());

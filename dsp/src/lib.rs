@@ -17,6 +17,7 @@
 #![cfg_attr(not(test), no_std)]
 #![deny(unsafe_code)]
 
+pub mod array;
 mod beam;
 pub mod config;
 pub mod estimator;

@@ -2,5 +2,6 @@
 //! SITL demo (`propsonar demo`), and the PNG plots and reports both write.
 
 pub mod accuracy;
+pub mod array;
 pub mod demo;
 pub mod plot;

@@ -13,6 +13,7 @@ pub mod fractional_delay;
 pub mod geometry;
 pub mod motion;
 pub mod noise;
+pub mod orientation;
 pub mod paths;
 pub mod propeller;
 pub mod recording;

@@ -55,6 +55,9 @@ pub enum Section {
     Design,
     /// Delay-time heatmaps of a ramp through the range.
     Heatmap,
+    /// Microphone arrays (2, 3, 4 mics): reach matrix, wall-angle sweep, look-direction maps
+    /// (docs/results/array-*; not in the default run).
+    Array,
 }
 
 /// Arguments of `propsonar eval`.
@@ -171,7 +174,8 @@ impl Plan {
     }
 
     fn wants(&self, section: Section) -> bool {
-        self.sections.is_empty() || self.sections.contains(&section)
+        // The array evaluation writes its own report and runs only when asked for.
+        (self.sections.is_empty() && section != Section::Array) || self.sections.contains(&section)
     }
 
     fn method_labels(&self) -> Vec<String> {
@@ -195,13 +199,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let plan = Plan::new(&args)?;
     let mut md = intro(plan.quick);
     type Step = fn(&Plan) -> Result<String, CliError>;
-    let steps: [(Section, Step); 6] = [
+    let steps: [(Section, Step); 7] = [
         (Section::Paper, paper_section),
         (Section::Distance, distance_section),
         (Section::Window, window_section),
         (Section::Step, step_section),
         (Section::Design, design_section),
         (Section::Heatmap, heatmap_section),
+        (Section::Array, array_section),
     ];
     for (section, step) in steps {
         if plan.wants(section) {
@@ -528,6 +533,13 @@ fn heatmap_section(plan: &Plan) -> Result<String, CliError> {
         }
     }
     Ok(md)
+}
+
+/// The array evaluation (issue 16): its own report, array-report.md, linked from this one.
+fn array_section(plan: &Plan) -> Result<String, CliError> {
+    propsonar_eval::array::report::run_array_eval(&plan.out, plan.quick, plan.threads)
+        .map_err(rt)?;
+    Ok("## Microphone arrays\n\nSee [array-report.md](array-report.md).\n".to_string())
 }
 
 fn worst_settle(steps: &[StepRun], label: &str) -> Option<f64> {

@@ -3,6 +3,7 @@
 
 mod common;
 
+mod array;
 mod backends_agree;
 mod config_errors;
 mod echo_analytic;
@@ -15,3 +16,4 @@ mod pipeline_reference;
 mod robustness;
 mod state_size;
 mod tracking;
+mod two_mic_unchanged;

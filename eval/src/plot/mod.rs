@@ -6,6 +6,7 @@ pub mod charts;
 pub mod colormap;
 pub mod font;
 pub mod heatmap;
+pub mod look_map;
 
 /// A figure could not be drawn or written.
 #[derive(Debug, thiserror::Error)]

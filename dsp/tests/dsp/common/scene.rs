@@ -1,4 +1,4 @@
-//! Analytically built two-mic signals: independent noise per propeller, direct path and the wall's
+//! Analytically built two-mic (and, through `render_array`, M-mic) signals: independent noise per propeller, direct path and the wall's
 //! image source (plane x = d), each with its exact fractional delay r / c and 1 / r spreading,
 //! synthesised in the frequency domain of one long periodic block (so delays are exact, no
 //! interpolation filter), plus independent white sensor noise.
@@ -59,11 +59,25 @@ fn to64(p: [f32; 3]) -> [f64; 3] {
 
 /// Renders `spec.len` samples per mic: [front, rear].
 pub fn render(spec: &SceneSpec) -> [Vec<f32>; 2] {
+    let mics: Vec<[f64; 3]> = spec.geometry.mics.iter().map(|m| to64(*m)).collect();
+    let wall = spec.wall_distance_m.map(|d| ([1.0, 0.0, 0.0], d));
+    let [front, rear]: [Vec<f32>; 2] =
+        render_array(spec, &mics, wall).try_into().expect("two mics in, two channels out");
+    [front, rear]
+}
+
+/// Renders `spec.len` samples for each of `mics` (f64 body positions, the geometry's mics are
+/// ignored) with the wall `(unit normal, distance)` from the origin instead of the plane x = d.
+pub fn render_array(
+    spec: &SceneSpec,
+    mic_positions: &[[f64; 3]],
+    wall: Option<([f64; 3], f64)>,
+) -> Vec<Vec<f32>> {
     let l = spec.len;
     let fs = spec.sample_rate_hz;
     let c = f64::from(spec.geometry.sound_speed_m_s);
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
-    let mut mics = [vec![Complex64::default(); l], vec![Complex64::default(); l]];
+    let mut mics = vec![vec![Complex64::default(); l]; mic_positions.len()];
     for (p_index, prop) in spec.geometry.propellers.iter().enumerate() {
         let p = to64(*prop);
         // this propeller's emission spectrum, bins 1..l/2
@@ -100,12 +114,17 @@ pub fn render(spec: &SceneSpec) -> [Vec<f32>; 2] {
                 }
             }
         }
-        for (m, mic) in spec.geometry.mics.iter().enumerate() {
-            let r = to64(*mic);
+        for (m, &r) in mic_positions.iter().enumerate() {
             let direct_m = dist(r, p);
             let mut paths = vec![(direct_m, 1.0 / direct_m)];
-            if let Some(d) = spec.wall_distance_m {
-                let image = [2.0 * d - p[0], p[1], p[2]];
+            if let Some((n, d)) = wall {
+                // The plane x = d keeps the two-mic scenes' exact arithmetic (bit-identical audio).
+                let image = if n == [1.0, 0.0, 0.0] {
+                    [2.0 * d - p[0], p[1], p[2]]
+                } else {
+                    let k = 2.0 * (d - (n[0] * p[0] + n[1] * p[1] + n[2] * p[2]));
+                    [p[0] + k * n[0], p[1] + k * n[1], p[2] + k * n[2]]
+                };
                 let echo_m = dist(r, image);
                 paths.push((echo_m, spec.reflection / echo_m));
             }
@@ -121,7 +140,7 @@ pub fn render(spec: &SceneSpec) -> [Vec<f32>; 2] {
     }
     let mut planner = FftPlanner::<f64>::new();
     let ifft = planner.plan_fft_inverse(l);
-    let mut out = [Vec::new(), Vec::new()];
+    let mut out = vec![Vec::new(); mic_positions.len()];
     let mut signals = Vec::new();
     for mic in mics.iter_mut() {
         for k in 1..l / 2 {
@@ -130,8 +149,8 @@ pub fn render(spec: &SceneSpec) -> [Vec<f32>; 2] {
         ifft.process(mic);
         signals.push(mic.iter().map(|z| z.re).collect::<Vec<f64>>());
     }
-    let power: f64 =
-        signals.iter().flat_map(|s| s.iter()).map(|x| x * x).sum::<f64>() / (2.0 * l as f64);
+    let power: f64 = signals.iter().flat_map(|s| s.iter()).map(|x| x * x).sum::<f64>()
+        / (signals.len() * l) as f64;
     let noise_std = (power * 10f64.powf(spec.sensor_noise_db / 10.0)).sqrt();
     let peak = signals.iter().flat_map(|s| s.iter()).fold(0.0f64, |a, x| a.max(x.abs()));
     let scale = 0.5 / (peak + 3.0 * noise_std);
