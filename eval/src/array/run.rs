@@ -59,9 +59,19 @@ pub fn render(spec: &ArrayScene) -> Result<(Vec<Vec<f32>>, ArrayGeometry), Strin
     Ok((audio, geometry))
 }
 
-/// A boxed estimator for `geometry`.
+/// Stack of the thread that builds an estimator: its ~1 MB state is assembled on the stack
+/// before it is boxed.
+const BUILD_STACK_BYTES: usize = 32 << 20;
+
+/// A boxed estimator for `geometry` (built on a thread with a large stack).
 pub fn estimator(config: ArrayConfig, geometry: &ArrayGeometry) -> Result<Box<Estimator>, String> {
-    Estimator::new(config, geometry).map(Box::new).map_err(|e| e.to_string())
+    let geometry = geometry.clone();
+    std::thread::Builder::new()
+        .stack_size(BUILD_STACK_BYTES)
+        .spawn(move || Estimator::new(config, &geometry).map(Box::new).map_err(|e| e.to_string()))
+        .map_err(|e| e.to_string())?
+        .join()
+        .map_err(|_| "the estimator's build thread panicked".to_string())?
 }
 
 /// Runs `estimator` over non-overlapping frames of `audio`: (end time of the frame in s, estimate).

@@ -47,20 +47,7 @@ pub fn draw_heatmap(
     let t_end = map.frame_times_s.last().copied().unwrap_or(1.0).max(1e-3);
     let t_start = map.frame_times_s.first().copied().unwrap_or(0.0).min(t_end - 1e-3);
     let lag_max_ms = map.bins as f64 / map.sample_rate_hz * 1e3;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, (FONT_FAMILY, 22))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(t_start..t_end, 0.0..lag_max_ms)
-        .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc("time (s)")
-        .y_desc("echo lag (ms)")
-        .label_style((FONT_FAMILY, 15))
-        .draw()
+    let mut chart = lag_chart(&root, (title, 22), t_start..t_end, lag_max_ms, "time (s)")
         .map_err(|e| err(&e))?;
 
     // Pixels: nearest frame and lag bin; each frame normalised to its own maximum above min_lag.
@@ -112,4 +99,36 @@ pub fn draw_heatmap(
         .draw()
         .map_err(|e| err(&e))?;
     root.present().map_err(|e| err(&e))
+}
+
+/// A chart with f64 axes both ways.
+pub(crate) type LagChart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// The axes of a lag map (this heatmap, plot::look_map): `x` across, echo lag 0..`lag_max_ms`
+/// up, no mesh; `title` with its font size.
+pub(crate) fn lag_chart<'a, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, plotters::coord::Shift>,
+    title: (&str, u32),
+    x: std::ops::Range<f64>,
+    lag_max_ms: f64,
+    x_desc: &str,
+) -> Result<LagChart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let mut chart = ChartBuilder::on(root)
+        .caption(title.0, (FONT_FAMILY, title.1))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x, 0.0..lag_max_ms)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(x_desc)
+        .y_desc("echo lag (ms)")
+        .label_style((FONT_FAMILY, 15))
+        .draw()?;
+    Ok(chart)
 }

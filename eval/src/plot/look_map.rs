@@ -8,6 +8,7 @@ use plotters::prelude::*;
 
 use super::colormap::viridis;
 use super::font::{ensure_font, FONT_FAMILY};
+use super::heatmap::lag_chart;
 use super::PlotError;
 
 /// |delay series| per look azimuth.
@@ -54,21 +55,9 @@ pub fn draw_look_map(
     );
     let bins = map.columns.first().map_or(0, Vec::len);
     let lag_max_ms = (bins as f64 / map.sample_rate_hz * 1e3).max(1e-3);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, (FONT_FAMILY, 20))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(a0..a1, 0.0..lag_max_ms)
-        .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc("look azimuth (deg, + right)")
-        .y_desc("echo lag (ms)")
-        .label_style((FONT_FAMILY, 15))
-        .draw()
-        .map_err(|e| err(&e))?;
+    let mut chart =
+        lag_chart(&root, (title, 20), a0..a1, lag_max_ms, "look azimuth (deg, + right)")
+            .map_err(|e| err(&e))?;
     let min_bin = ((map.min_lag_s * map.sample_rate_hz).ceil() as usize).min(bins);
     let peak = map
         .columns
