@@ -3,6 +3,7 @@
 //! core that wires a session to a wall-hold mission runner. Sans-IO: messages and time in.
 
 pub mod companion;
+pub mod full_range;
 pub mod modes;
 pub mod session;
 pub mod streams;

@@ -10,7 +10,9 @@
 //!
 //! Trust: the autopilot is the configured (sysid, compid), not whoever heartbeats first; ranges
 //! come only from the configured sensors (and only signed frames when `require_signed_sensors`);
-//! everything else is counted and logged (rate-limited), never used.
+//! everything else is counted and logged (rate-limited), never used. The acoustic sensor's range
+//! is its PROPSONAR_RANGE (full resolution) while that keeps coming, DISTANCE_SENSOR's
+//! centimetres otherwise ([`crate::full_range`]).
 
 use std::collections::VecDeque;
 
@@ -18,10 +20,11 @@ use propsonar_dialect::commands::command_long;
 use propsonar_dialect::propsonar::{
     MavAutopilot, MavCmd, MavFrame, MavMessage, MavModeFlag, MavResult, MavSensorOrientation,
     MavSeverity, MavState, MavType, PositionTargetTypemask as Mask, DISTANCE_SENSOR_DATA,
-    HEARTBEAT_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA, STATUSTEXT_DATA,
+    HEARTBEAT_DATA, PROPSONAR_RANGE_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA, STATUSTEXT_DATA,
 };
 use propsonar_dialect::MavHeader;
 
+use crate::full_range::{full_range_sample, FULL_RANGE_FRESH_S};
 use crate::modes::{
     companion_custom_mode, fallback_hold_custom_mode, hold_custom_mode, is_companion_mode,
     set_mode_params, Flavour,
@@ -127,7 +130,8 @@ pub enum RangeSource {
 /// Frames the session refused to use, by kind.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct ForeignCounters {
-    /// DISTANCE_SENSOR from a sender that is not a configured sensor (or unsigned when required).
+    /// DISTANCE_SENSOR or PROPSONAR_RANGE from a sender that is not a configured sensor (or
+    /// unsigned when required).
     pub ranges: u64,
     /// HEARTBEAT of an autopilot that is not the configured one.
     pub autopilots: u64,
@@ -230,6 +234,9 @@ pub struct AutopilotSession {
     foreign: ForeignCounters,
     foreign_range_log: ForeignLog,
     foreign_autopilot_log: ForeignLog,
+    /// When the acoustic sensor's last PROPSONAR_RANGE was used (s).
+    full_range_s: Option<f64>,
+    full_ranges: u64,
 }
 
 impl AutopilotSession {
@@ -254,12 +261,19 @@ impl AutopilotSession {
             foreign: ForeignCounters::default(),
             foreign_range_log: ForeignLog::default(),
             foreign_autopilot_log: ForeignLog::default(),
+            full_range_s: None,
+            full_ranges: 0,
         }
     }
 
     /// Frames refused so far.
     pub fn foreign(&self) -> ForeignCounters {
         self.foreign
+    }
+
+    /// PROPSONAR_RANGE samples used so far (the rest of the acoustic ranges were DISTANCE_SENSOR).
+    pub fn full_ranges(&self) -> u64 {
+        self.full_ranges
     }
 
     /// The hand-back's progress.
@@ -333,6 +347,9 @@ impl AutopilotSession {
         if let MavMessage::DISTANCE_SENSOR(ds) = message {
             return self.handle_range(now_s, sender, signed, ds);
         }
+        if let MavMessage::PROPSONAR_RANGE(r) = message {
+            return self.handle_full_range(now_s, sender, signed, r);
+        }
         let (sys, comp, _) = self.autopilot?;
         if sender != (sys, comp) {
             return None;
@@ -381,22 +398,56 @@ impl AutopilotSession {
         };
         let trusted = signed || !self.config.require_signed_sensors;
         match source {
-            Some(source) if trusted => range_observation(ds, source),
-            _ => {
-                self.foreign.ranges += 1;
-                if let Some(n) = self.foreign_range_log.due(now_s) {
-                    tracing::warn!(
-                        system_id = sender.0,
-                        component_id = sender.1,
-                        signed,
-                        unused_since_last_log = n,
-                        total = self.foreign.ranges,
-                        "DISTANCE_SENSOR from a sender that is not the configured sensor: not used"
-                    );
-                }
-                None
+            Some(RangeSource::Acoustic)
+                if trusted
+                    && self.full_range_s.is_some_and(|t| now_s - t <= FULL_RANGE_FRESH_S) =>
+            {
+                None // the same estimate as the PROPSONAR_RANGE beside it, in centimetres
             }
+            Some(source) if trusted => range_observation(ds, source),
+            _ => self.foreign_range(now_s, sender, signed, "DISTANCE_SENSOR"),
         }
+    }
+
+    /// PROPSONAR_RANGE: the acoustic sensor's full-resolution range, used only from the configured
+    /// acoustic sensor (signed if required); from anyone else counted and logged, never used.
+    fn handle_full_range(
+        &mut self,
+        now_s: f64,
+        sender: (u8, u8),
+        signed: bool,
+        r: &PROPSONAR_RANGE_DATA,
+    ) -> Option<Observation> {
+        let trusted = signed || !self.config.require_signed_sensors;
+        if sender != self.config.acoustic_sensor_id || !trusted {
+            return self.foreign_range(now_s, sender, signed, "PROPSONAR_RANGE");
+        }
+        let sample = full_range_sample(r)?;
+        self.full_range_s = Some(now_s);
+        self.full_ranges += 1;
+        Some(Observation::Range { sample, source: RangeSource::Acoustic })
+    }
+
+    /// Counts (and, rate-limited, logs) a range from a sender that is not a configured sensor.
+    fn foreign_range(
+        &mut self,
+        now_s: f64,
+        sender: (u8, u8),
+        signed: bool,
+        kind: &'static str,
+    ) -> Option<Observation> {
+        self.foreign.ranges += 1;
+        if let Some(n) = self.foreign_range_log.due(now_s) {
+            tracing::warn!(
+                system_id = sender.0,
+                component_id = sender.1,
+                signed,
+                unused_since_last_log = n,
+                total = self.foreign.ranges,
+                "{kind} from a sender that is not the configured sensor: not used"
+            );
+        }
+        None
     }
 
     fn handle_heartbeat(
@@ -993,6 +1044,92 @@ mod tests {
         assert_eq!(s.handle_frame(at(0.0), &from(1, 158), &ds(30), false), None);
         assert_eq!(s.foreign().ranges, 1);
         assert!(s.handle_frame(at(0.0), &from(1, 158), &ds(30), true).is_some());
+    }
+
+    fn full_range(distance_m: f32) -> MavMessage {
+        MavMessage::PROPSONAR_RANGE(PROPSONAR_RANGE_DATA {
+            distance_m,
+            distance_std_m: 0.002,
+            quality: 90,
+            reflector_count: 1,
+            ..Default::default()
+        })
+    }
+
+    /// With PROPSONAR_RANGE beside each DISTANCE_SENSOR, control runs on the float metres: the
+    /// centimetre copy is not used while PROPSONAR_RANGE keeps coming, and is used again once it
+    /// stops (an older firmware, a lost stream).
+    #[test]
+    fn the_acoustic_range_comes_from_propsonar_range_when_present() {
+        let mut s = AutopilotSession::new(SessionConfig::default());
+        let sensor = from(1, 158);
+        let Some(Observation::Range { sample, source }) =
+            s.handle_message(at(0.0), &sensor, &full_range(0.1234))
+        else {
+            panic!("PROPSONAR_RANGE from the sensor is a range")
+        };
+        assert_eq!(source, RangeSource::Acoustic);
+        assert!((sample.distance_m - 0.1234).abs() < 1e-6, "full resolution: {sample:?}");
+        assert!((sample.variance_m2.expect("known") - 4e-6).abs() < 1e-9);
+        assert_eq!(s.handle_message(at(0.01), &sensor, &ds(12)), None, "the cm copy is not used");
+        assert_eq!(s.full_ranges(), 1);
+        // the rangefinder's DISTANCE_SENSOR is another sensor: still used
+        assert!(s.handle_message(at(0.02), &from(1, 159), &ds(12)).is_some());
+        // PROPSONAR_RANGE stops: DISTANCE_SENSOR's centimetres again
+        let later = at(FULL_RANGE_FRESH_S + 0.1);
+        let Some(Observation::Range { sample, .. }) = s.handle_message(later, &sensor, &ds(12))
+        else {
+            panic!("DISTANCE_SENSOR is used without PROPSONAR_RANGE")
+        };
+        assert!((sample.distance_m - 0.12).abs() < 1e-12);
+        assert_eq!(s.foreign().ranges, 0);
+        // no detection: an invalid sample, never a distance
+        let none = MavMessage::PROPSONAR_RANGE(PROPSONAR_RANGE_DATA {
+            distance_m: f32::NAN,
+            ..Default::default()
+        });
+        let obs = s.handle_message(at(2.0), &sensor, &none);
+        assert!(
+            matches!(obs, Some(Observation::Range { sample, .. }) if sample.quality == 1 && sample.distance_m.is_nan()),
+            "{obs:?}"
+        );
+    }
+
+    /// Without PROPSONAR_RANGE (another sensor, an older firmware), DISTANCE_SENSOR's centimetres.
+    #[test]
+    fn without_propsonar_range_the_distance_sensor_centimetres_are_used() {
+        let mut s = AutopilotSession::new(SessionConfig::default());
+        for i in 0..5 {
+            let obs = s.handle_message(at(0.05 * f64::from(i)), &from(1, 158), &ds(31));
+            assert!(
+                matches!(obs, Some(Observation::Range { sample, .. }) if (sample.distance_m - 0.31).abs() < 1e-12),
+                "{obs:?}"
+            );
+        }
+        assert_eq!(s.full_ranges(), 0);
+    }
+
+    /// A PROPSONAR_RANGE from anyone but the configured acoustic sensor is counted and never used,
+    /// and does not silence the real sensor's DISTANCE_SENSOR either.
+    #[test]
+    fn a_forged_propsonar_range_is_counted_and_ignored() {
+        let mut s = AutopilotSession::new(SessionConfig::default());
+        for h in [from(42, 158), from(1, 159), from(1, 160), from(255, 190), autopilot_header()] {
+            assert_eq!(s.handle_message(at(0.0), &h, &full_range(0.01)), None, "{h:?}");
+        }
+        assert_eq!(s.foreign().ranges, 5);
+        assert_eq!(s.full_ranges(), 0);
+        let real = s.handle_message(at(0.01), &from(1, 158), &ds(30));
+        assert!(
+            matches!(real, Some(Observation::Range { sample, .. }) if (sample.distance_m - 0.30).abs() < 1e-12),
+            "{real:?}"
+        );
+        // unsigned where signing is required: not used either
+        let cfg = SessionConfig { require_signed_sensors: true, ..SessionConfig::default() };
+        let mut s = AutopilotSession::new(cfg);
+        assert_eq!(s.handle_frame(at(0.0), &from(1, 158), &full_range(0.2), false), None);
+        assert_eq!(s.foreign().ranges, 1);
+        assert!(s.handle_frame(at(0.0), &from(1, 158), &full_range(0.2), true).is_some());
     }
 
     #[test]

@@ -10,7 +10,8 @@
 //!   panic), [`FrameWriter`] with sequence numbers. [`frame_view`]: the typed [`Frame`] view over
 //!   raw bytes; [`scanner`]: the linear, resynchronising [`Scanner`] that the decoder, the
 //!   firmware and the router all cut streams with. [`decoder`]: byte-fed [`Decoder`].
-//! - [`distance_sensor`]: [`distance_sensor_from_estimate`]. [`delay_series`]: slicing and rebuilding
+//! - [`distance_sensor`]: [`distance_sensor_from_estimate`]; [`range`]: [`propsonar_range_from_estimate`],
+//!   the full-resolution PROPSONAR_RANGE sent beside it. [`delay_series`]: slicing and rebuilding
 //!   PROPSONAR_DELAY_SERIES. [`params`] and [`commands`]: the PARAM names and COMMAND_LONGs the
 //!   sensor serves. [`heartbeat`]: its HEARTBEAT. [`signing`]: MAVLink 2 signing and replay checks.
 //!
@@ -43,6 +44,7 @@ pub mod frame;
 pub mod frame_view;
 pub mod heartbeat;
 pub mod params;
+pub mod range;
 pub mod samples;
 pub mod scanner;
 pub mod signing;
@@ -55,6 +57,7 @@ pub use heartbeat::sensor_heartbeat;
 pub use mavlink_core;
 pub use mavlink_core::{MavHeader, MavlinkVersion, Message, MessageData};
 pub use propsonar::MavMessage;
+pub use range::{propsonar_range_from_estimate, RangeEstimate};
 pub use scanner::{ScanPolicy, Scanned, Scanner, ScannerStats};
 
 /// Message id of PROPSONAR_STATUS (see message_definitions/propsonar.xml).

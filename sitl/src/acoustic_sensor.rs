@@ -1,15 +1,22 @@
 //! The simulated acoustic sensor: propsonar-sim renders the two mics for the vehicle's true wall
 //! distance (propeller noise from the real recordings, self-noise, an ambient source, and arm
 //! actuator noise that grows with the vehicle's speed: the paper's "vicious cycle"), then the
-//! firmware's own propsonar-dsp estimator turns each frame into DISTANCE_SENSOR.
+//! firmware's own propsonar-dsp estimator turns each frame into PROPSONAR_RANGE and
+//! DISTANCE_SENSOR.
 
 use propsonar_dialect::propsonar::{MavMessage, MavSensorOrientation};
-use propsonar_dialect::{distance_sensor_from_estimate, DistanceSensorConfig};
+use propsonar_dialect::{
+    distance_sensor_from_estimate, propsonar_range_from_estimate, DistanceSensorConfig,
+    RangeEstimate,
+};
 use propsonar_dsp::{Estimator, EstimatorConfig, Extraction, Geometry, Method, RustFft};
 use propsonar_sim::scene::{ActuatorNoise, NoiseColor, PropellerSound, Reflection};
 use propsonar_sim::{Scene, SignalModel, Simulator};
 
 use super::sensor::{SensorFrame, SensorReading, WallSensor};
+
+/// The simulated array: a front and a rear microphone.
+const MIC_COUNT: u8 = 2;
 
 /// Noise of the simulated room and vehicle.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -137,6 +144,7 @@ impl WallSensor for AcousticSensor {
                 quality: e.quality,
                 variance_m2: Some(f64::from(e.variance_m2)),
                 detected: e.detected,
+                delay_s: Some(f64::from(e.delay_s)),
             }),
             Err(e) => {
                 tracing::warn!("acoustic sensor: estimator refused a frame: {e:?}");
@@ -154,6 +162,22 @@ impl WallSensor for AcousticSensor {
             r.variance_m2.map_or(f32::NAN, |v| v as f32),
             r.detected,
         ))
+    }
+
+    fn full_range_message(&self, time_usec: u64, r: &SensorReading) -> Option<MavMessage> {
+        let estimate = RangeEstimate {
+            distance_m: r.distance_m as f32,
+            delay_s: r.delay_s.map_or(f32::NAN, |d| d as f32),
+            quality: r.quality,
+            variance_m2: r.variance_m2.map_or(f32::NAN, |v| v as f32),
+            detected: r.detected,
+            mic_count: MIC_COUNT,
+        };
+        Some(MavMessage::PROPSONAR_RANGE(propsonar_range_from_estimate(
+            &self.ds_config,
+            time_usec,
+            &estimate,
+        )))
     }
 
     fn delay_series(&self) -> Option<Vec<f32>> {

@@ -1,5 +1,6 @@
 //! What the SITL world needs from a wall sensor model (optical rangefinder or acoustic): one
-//! reading per frame from the true distance track, plus how it is sent as DISTANCE_SENSOR.
+//! reading per frame from the true distance track, plus how it is sent as DISTANCE_SENSOR (and,
+//! for the acoustic sensor, PROPSONAR_RANGE at full resolution).
 
 use propsonar_dialect::propsonar::{
     MavDistanceSensor, MavMessage, MavSensorOrientation, DISTANCE_SENSOR_DATA,
@@ -18,6 +19,8 @@ pub struct SensorReading {
     pub quality: u8,
     pub variance_m2: Option<f64>,
     pub detected: bool,
+    /// The echo delay the distance came from (s), where the sensor measures one.
+    pub delay_s: Option<f64>,
 }
 
 /// What a sensor measures over one of its frames `[t0, t1]`: the true array-to-wall distance at
@@ -50,6 +53,11 @@ pub trait WallSensor: std::fmt::Debug + Send {
     fn measure(&mut self, frame: &SensorFrame<'_>) -> Option<SensorReading>;
     /// The reading as DISTANCE_SENSOR.
     fn message(&self, time_boot_ms: u32, reading: &SensorReading) -> MavMessage;
+    /// The reading at full resolution (PROPSONAR_RANGE), sent just before its DISTANCE_SENSOR by
+    /// sensors that have one (the acoustic sensor, as the firmware does).
+    fn full_range_message(&self, _time_usec: u64, _reading: &SensorReading) -> Option<MavMessage> {
+        None
+    }
     /// The latest delay series (acoustic only), for the report's heatmap.
     fn delay_series(&self) -> Option<Vec<f32>> {
         None
@@ -82,6 +90,7 @@ impl WallSensor for RangefinderSensor {
             quality: 100,
             variance_m2: None,
             detected: true,
+            delay_s: None,
         })
     }
 

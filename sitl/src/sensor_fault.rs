@@ -59,6 +59,7 @@ impl WallSensor for FaultySensor {
             return Some(SensorReading {
                 distance_m: self.rng.gen_range(OUTLIER_RANGE_M),
                 quality: OUTLIER_QUALITY,
+                delay_s: None,
                 ..reading
             });
         }
@@ -67,6 +68,10 @@ impl WallSensor for FaultySensor {
 
     fn message(&self, time_boot_ms: u32, reading: &SensorReading) -> MavMessage {
         self.inner.message(time_boot_ms, reading)
+    }
+
+    fn full_range_message(&self, time_usec: u64, reading: &SensorReading) -> Option<MavMessage> {
+        self.inner.full_range_message(time_usec, reading)
     }
 
     fn delay_series(&self) -> Option<Vec<f32>> {

@@ -133,6 +133,10 @@ impl WallSensor for TappedSensor {
         self.inner.message(time_boot_ms, reading)
     }
 
+    fn full_range_message(&self, time_usec: u64, reading: &SensorReading) -> Option<MavMessage> {
+        self.inner.full_range_message(time_usec, reading)
+    }
+
     fn delay_series(&self) -> Option<Vec<f32>> {
         self.inner.delay_series()
     }

@@ -7,6 +7,7 @@ mod distance_sensor;
 mod golden_frame;
 mod message_ids;
 mod params;
+mod range;
 mod roundtrip;
 mod scanner;
 mod upstream;

@@ -1,5 +1,5 @@
 //! What `propsonar listen` sends on its MAVLink links, the way the firmware does (firmware/src/app.rs):
-//! DISTANCE_SENSOR for every estimate, HEARTBEAT and PROPSONAR_STATUS at 1 Hz, the delay series
+//! PROPSONAR_RANGE (full resolution) and DISTANCE_SENSOR for every estimate, HEARTBEAT and PROPSONAR_STATUS at 1 Hz, the delay series
 //! (PROPSONAR_DELAY_SERIES) at its own rate. Sans-IO: times are the audio's, frames go to a callback.
 
 use propsonar_dialect::delay_series::{DelaySeriesLayout, DelaySeriesSlices};
@@ -7,8 +7,8 @@ use propsonar_dialect::propsonar::{
     MavState, PropsonarExtraction, PropsonarMethod, PropsonarStatusFlags, PROPSONAR_STATUS_DATA,
 };
 use propsonar_dialect::{
-    distance_sensor_from_estimate, sensor_heartbeat, DistanceSensorConfig, FrameBuf, FrameWriter,
-    MavMessage, MAX_FRAME_LEN,
+    distance_sensor_from_estimate, propsonar_range_from_estimate, sensor_heartbeat,
+    DistanceSensorConfig, FrameBuf, FrameWriter, MavMessage, RangeEstimate, MAX_FRAME_LEN,
 };
 use propsonar_dsp::{Estimate, Estimator, Extraction, Method, RustFft};
 
@@ -16,6 +16,9 @@ use propsonar_dsp::{Estimate, Estimator, Extraction, Method, RustFft};
 const STATUS_PERIOD_S: f64 = 1.0;
 /// Elements of a transmitted delay series (the firmware's PSN_DS_LEN default).
 const SERIES_ELEMENTS: usize = 128;
+
+/// Microphones `listen` estimates from (a stereo input: front and rear).
+const MIC_COUNT: u8 = 2;
 
 /// Input health the status message reports.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -80,7 +83,8 @@ impl SensorTelemetry {
         }
     }
 
-    /// One estimate made at `time_s` of audio by `estimator`: its DISTANCE_SENSOR, and whatever
+    /// One estimate made at `time_s` of audio by `estimator`: its PROPSONAR_RANGE and
+    /// DISTANCE_SENSOR, and whatever
     /// periodic message is due, each as one frame to `out`.
     pub fn on_estimate(
         &mut self,
@@ -91,6 +95,17 @@ impl SensorTelemetry {
         mut out: impl FnMut(&[u8]),
     ) {
         let time_boot_ms = (time_s * 1000.0).min(f64::from(u32::MAX)) as u32;
+        let full = RangeEstimate {
+            distance_m: est.distance_m,
+            delay_s: est.delay_s,
+            quality: est.quality,
+            variance_m2: est.variance_m2,
+            detected: est.detected,
+            mic_count: MIC_COUNT,
+        };
+        let time_usec = (time_s.max(0.0) * 1e6) as u64;
+        let range = propsonar_range_from_estimate(&self.distance, time_usec, &full);
+        self.emit(&MavMessage::PROPSONAR_RANGE(range), &mut out);
         let reading = distance_sensor_from_estimate(
             &self.distance,
             time_boot_ms,
@@ -182,14 +197,15 @@ mod tests {
     use propsonar_dsp::{EstimatorConfig, Geometry};
 
     #[test]
-    fn every_estimate_is_a_distance_sensor_and_the_periodic_messages_keep_their_rates() {
+    fn every_estimate_is_a_propsonar_range_and_a_distance_sensor_and_the_periodic_messages_keep_their_rates(
+    ) {
         let config = EstimatorConfig::default();
         let estimator =
             Estimator::<RustFft>::new(config, &Geometry::paper_vehicle()).expect("estimator");
         let mut telemetry =
             SensorTelemetry::new(&estimator, DistanceSensorConfig::default(), 1, 158, 5.0);
         let est = Estimate {
-            distance_m: 0.4,
+            distance_m: 0.4037,
             delay_s: 0.0024,
             quality: 80,
             variance_m2: 1e-4,
@@ -204,13 +220,19 @@ mod tests {
             });
         }
         let mut decoder: Decoder<MavMessage> = Decoder::new();
-        let (mut distance, mut heartbeat, mut status, mut series) = (0, 0, 0, 0);
+        let (mut distance, mut heartbeat, mut status, mut series, mut full) = (0, 0, 0, 0, 0);
         for m in decoder.feed(&bytes).flatten() {
             assert_eq!((m.header.system_id, m.header.component_id), (1, 158));
             match m.message {
                 MavMessage::DISTANCE_SENSOR(d) => {
                     assert_eq!(d.current_distance, 40);
                     distance += 1;
+                }
+                MavMessage::PROPSONAR_RANGE(r) => {
+                    assert_eq!(r.distance_m, 0.4037, "full resolution");
+                    assert!((r.distance_std_m - 0.01).abs() < 1e-6);
+                    assert_eq!((r.quality, r.reflector_count, r.mic_count), (80, 1, 2));
+                    full += 1;
                 }
                 MavMessage::HEARTBEAT(_) => heartbeat += 1,
                 MavMessage::PROPSONAR_STATUS(s) => {
@@ -221,6 +243,6 @@ mod tests {
                 other => panic!("unexpected {other:?}"),
             }
         }
-        assert_eq!((distance, heartbeat, status, series), (40, 2, 2, 10));
+        assert_eq!((distance, full, heartbeat, status, series), (40, 40, 2, 2, 10));
     }
 }
