@@ -9,6 +9,7 @@ pub mod rangefinder;
 pub mod sensor;
 pub mod sensor_fault;
 pub mod true_state;
+pub mod truth_report;
 pub mod vehicle;
 pub mod wall_truth;
 pub mod world;

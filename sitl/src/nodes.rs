@@ -2,13 +2,16 @@
 //! (`SitlNode`), the simulated sensors (`SensorBank`), and the sensor alone following a real
 //! autopilot (`SensorOnlyNode`), which asks that autopilot for its position and attitude.
 
-use propsonar_dialect::propsonar::{MavCmd, MavMessage, COMMAND_LONG_DATA, SIM_STATE_DATA};
+use propsonar_dialect::propsonar::{
+    MavCmd, MavMessage, COMMAND_LONG_DATA, GPS_GLOBAL_ORIGIN_DATA, SIM_STATE_DATA,
+};
 use propsonar_dialect::MavHeader;
 use propsonar_dialect::MessageData;
 
 use super::mock_autopilot::MockAutopilot;
 use super::sensor::{SensorFrame, WallSensor};
 use super::true_state::{TrueFix, TrueState, TruthSource};
+use super::truth_report::truth_message;
 use super::vehicle::Guidance;
 use super::wall_truth::WallTruth;
 use super::world::{ACOUSTIC_COMPONENT_ID, RANGEFINDER_COMPONENT_ID};
@@ -75,7 +78,8 @@ impl SensorSlot {
         self.next_due_s
     }
 
-    /// The reading(s) due by `now` as DISTANCE_SENSOR messages.
+    /// The reading(s) due by `now` as DISTANCE_SENSOR messages (each after its PROPSONAR_RANGE
+    /// where the sensor has one).
     fn poll(
         &mut self,
         now: Instant,
@@ -104,6 +108,10 @@ impl SensorSlot {
                 }
             }
             if let Some(r) = reading {
+                // full resolution first: a companion then never uses the centimetre copy twice
+                if let Some(m) = self.sensor.full_range_message((now_s * 1e6) as u64, &r) {
+                    out.push(m);
+                }
                 out.push(self.sensor.message((now_s * 1000.0) as u32, &r));
             }
         }
@@ -302,6 +310,8 @@ pub struct SensorOnlyNode {
     flavour: Option<Flavour>,
     next_truth_request_s: f64,
     truth_requests: u32,
+    next_origin_request_s: f64,
+    origin_requests: u32,
     warned_estimate: bool,
     timer: Periodic,
     outbox: Vec<((u8, u8), MavMessage)>,
@@ -312,6 +322,10 @@ const TRUTH_REQUEST_PERIOD_S: f64 = 2.0;
 const MAX_TRUTH_REQUESTS: u32 = 10;
 /// SIM_STATE rate asked for (Hz): the sensor's frame rate is 10-20 Hz.
 const TRUTH_RATE_HZ: f64 = 50.0;
+/// Ask for GPS_GLOBAL_ORIGIN (the local frame's origin) this often until it arrives (s), this many
+/// times at most; without it the truth is aligned with the estimate once.
+const ORIGIN_REQUEST_PERIOD_S: f64 = 1.0;
+const MAX_ORIGIN_REQUESTS: u32 = 30;
 /// Without a true state after this long, say that the wall follows the estimate (s).
 const TRUTH_WARN_AFTER_S: f64 = 5.0;
 
@@ -331,6 +345,8 @@ impl SensorOnlyNode {
             flavour: None,
             next_truth_request_s: f64::NEG_INFINITY,
             truth_requests: 0,
+            next_origin_request_s: f64::NEG_INFINITY,
+            origin_requests: 0,
             warned_estimate: false,
             timer: Periodic::new(Instant::ZERO, SIM_STEP),
             outbox: Vec::new(),
@@ -381,6 +397,38 @@ impl SensorOnlyNode {
                 param1: SIM_STATE_DATA::ID as f32,
                 param2: (1e6 / TRUTH_RATE_HZ) as f32,
                 command: MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                target_system: sys,
+                target_component: comp,
+                ..Default::default()
+            }),
+        ));
+    }
+
+    /// Asks the autopilot for GPS_GLOBAL_ORIGIN (MAV_CMD_REQUEST_MESSAGE) until it arrives: it
+    /// places the true state in the autopilot's local frame exactly (both autopilots set it once
+    /// their estimator has a position, so the first requests may bring nothing).
+    fn request_origin(&mut self, now_s: f64, id: (u8, u8)) {
+        let Some((sys, comp)) = self.autopilot else { return };
+        if self.truth.has_origin()
+            || self.origin_requests >= MAX_ORIGIN_REQUESTS
+            || now_s < self.next_origin_request_s
+        {
+            return;
+        }
+        self.origin_requests += 1;
+        self.next_origin_request_s = now_s + ORIGIN_REQUEST_PERIOD_S;
+        if self.origin_requests == MAX_ORIGIN_REQUESTS {
+            tracing::warn!(
+                "sensor-only: no GPS_GLOBAL_ORIGIN from the autopilot after {MAX_ORIGIN_REQUESTS} \
+                 requests: the true state is aligned with its position estimate once, and off by \
+                 that estimate's error"
+            );
+        }
+        self.outbox.push((
+            id,
+            MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                param1: GPS_GLOBAL_ORIGIN_DATA::ID as f32,
+                command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
                 target_system: sys,
                 target_component: comp,
                 ..Default::default()
@@ -448,6 +496,16 @@ impl Node for SensorOnlyNode {
                 self.streams.saw(now, ATTITUDE_ID);
                 self.yaw_rad = f64::from(a.yaw);
             }
+            MavMessage::GPS_GLOBAL_ORIGIN(m) if self.autopilot.is_some_and(|(s, _)| s == sys) => {
+                if !self.truth.has_origin() {
+                    tracing::info!(
+                        latitude = m.latitude,
+                        longitude = m.longitude,
+                        "sensor-only: the autopilot's local origin: the true state is placed in its frame"
+                    );
+                }
+                self.truth.handle_origin(m);
+            }
             // the simulator's truth comes from the autopilot's system (SIH: its display link)
             MavMessage::SIM_STATE(m) if self.autopilot.is_some_and(|(s, _)| s == sys) => {
                 if let Some(fix) = TrueFix::from_sim_state(m) {
@@ -489,6 +547,7 @@ impl SensorOnlyNode {
             let outbox = &mut self.outbox;
             self.streams.poll(now, |m| outbox.push((id, m)));
             self.request_truth(now_s, id);
+            self.request_origin(now_s, id);
         } else if now_s >= self.next_warn_s {
             self.next_warn_s = now_s + NO_AUTOPILOT_REWARN_S;
             tracing::warn!(
@@ -499,12 +558,19 @@ impl SensorOnlyNode {
         // without a position there is no wall distance; the requester warns when it does not come
         let Some((sys, _)) = self.autopilot else { return };
         let Some((north, yaw_rad, speed_m_s)) = self.pose(now) else { return };
+        let true_pose = matches!(self.truth.position_ne_m(now), Some((_, TruthSource::Simulator)));
         let d = Self::distance_along_heading_m(self.wall_north_m, north, yaw_rad);
         for slot in &mut self.sensors {
             let mut msgs = Vec::new();
             slot.poll(now, &|_| d, speed_m_s, &mut msgs);
+            // the true distance beside each reading, only while it is the truth (a mission logs it)
+            let truth = d.filter(|_| true_pose && !msgs.is_empty());
             // the vehicle's sysid, so QGroundControl shows the sensor (DESIGN.md)
             self.outbox.extend(msgs.into_iter().map(|m| ((sys, slot.component_id), m)));
+            if let Some(d) = truth {
+                let time_boot_ms = (now_s * 1000.0) as u32;
+                self.outbox.push(((sys, slot.component_id), truth_message(time_boot_ms, d)));
+            }
         }
     }
 }

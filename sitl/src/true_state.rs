@@ -5,11 +5,13 @@
 //! Both messages carry latitude/longitude in degE7 (1.1 cm steps) and the true velocity. The
 //! position is the velocity integrated between fixes and pulled towards each fix with a time
 //! constant of [`FIX_TIME_CONSTANT_S`], which averages the 1.1 cm steps down to millimetres while
-//! never drifting from the fixes. The local origin is aligned once with the autopilot's own
-//! LOCAL_POSITION_NED (the frame `--wall-north` is given in), at the first moment both are known.
+//! never drifting from the fixes. The local frame (the one `--wall-north` is given in) is the
+//! autopilot's LOCAL_POSITION_NED frame: exactly, from the latitude/longitude of its origin
+//! (GPS_GLOBAL_ORIGIN), where the autopilot sends it; until then aligned with its estimate at the
+//! first moment both are known (off by the estimate's error at that moment).
 
 use propsonar_dialect::propsonar::{
-    HIL_STATE_QUATERNION_DATA, LOCAL_POSITION_NED_DATA, SIM_STATE_DATA,
+    GPS_GLOBAL_ORIGIN_DATA, HIL_STATE_QUATERNION_DATA, LOCAL_POSITION_NED_DATA, SIM_STATE_DATA,
 };
 use propsonar_time::Instant;
 
@@ -84,6 +86,8 @@ pub struct TrueState {
     yaw_rad: f64,
     /// Local frame = reference frame + this offset, fixed at alignment.
     local_offset_ne_m: Option<[f64; 2]>,
+    /// The local frame's origin (degE7), from GPS_GLOBAL_ORIGIN: the exact alignment.
+    origin: Option<(i32, i32)>,
     /// The latest LOCAL_POSITION_NED (time, north, east), used to align and as the fallback.
     last_local: Option<(f64, [f64; 2])>,
 }
@@ -126,6 +130,23 @@ impl TrueState {
             self.velocity_ne_m_s = [f64::from(m.vx), f64::from(m.vy)];
         }
         self.try_align();
+    }
+
+    /// The autopilot's GPS_GLOBAL_ORIGIN: its local frame's origin. From then on the true position
+    /// is placed in that frame exactly, whatever its estimate says.
+    pub fn handle_origin(&mut self, m: &GPS_GLOBAL_ORIGIN_DATA) {
+        if m.latitude == 0 && m.longitude == 0 {
+            return;
+        }
+        let origin = (m.latitude, m.longitude);
+        self.origin = Some(origin);
+        let reference = *self.reference.get_or_insert(origin);
+        self.local_offset_ne_m = Some(fix_to_ne_m(origin, reference.0, reference.1));
+    }
+
+    /// True once the local frame is known exactly (GPS_GLOBAL_ORIGIN arrived).
+    pub fn has_origin(&self) -> bool {
+        self.origin.is_some()
     }
 
     fn try_align(&mut self) {
@@ -254,6 +275,40 @@ mod tests {
         s.handle_fix(Instant::from_secs_f64(3.0), &fix_at(0.5, 0.0));
         let (p, _) = s.position_ne_m(Instant::from_secs_f64(3.0)).expect("position");
         assert!((p[0] - 0.5).abs() < 0.006, "{p:?}");
+    }
+
+    /// With the local frame's origin known, the true position lands in that frame exactly, even
+    /// when the estimate was 0.4 m off at the moment it would otherwise have been aligned.
+    #[test]
+    fn the_origin_places_the_truth_exactly_whatever_the_estimate() {
+        let origin = GPS_GLOBAL_ORIGIN_DATA {
+            latitude: HOME.0 - (2.0 * LAT_E7_PER_M).round() as i32,
+            longitude: HOME.1,
+            ..Default::default()
+        };
+        let mut before = TrueState::new();
+        let mut after = TrueState::new();
+        after.handle_origin(&origin);
+        for s in [&mut before, &mut after] {
+            s.handle_local_position(Instant::from_secs_f64(0.0), &local(2.4)); // truth: 2.0
+            for i in 0..200 {
+                s.handle_fix(Instant::from_secs_f64(i as f64 * 0.02), &fix_at(0.0, 0.0));
+            }
+        }
+        before.handle_origin(&origin);
+        // the origin is whole degE7 too: 2 m south to within its 1.1 cm step
+        let north_of_origin = f64::from(HOME.0 - origin.latitude) / LAT_E7_PER_M;
+        assert!((north_of_origin - 2.0).abs() < 0.006);
+        for s in [&before, &after] {
+            assert!(s.has_origin());
+            let (p, src) = s.position_ne_m(Instant::from_secs_f64(4.0)).expect("position");
+            assert_eq!(src, TruthSource::Simulator);
+            assert!((p[0] - north_of_origin).abs() < 1e-6 && p[1].abs() < 1e-6, "{p:?}");
+        }
+        // an origin of zeros is no origin
+        let mut s = TrueState::new();
+        s.handle_origin(&GPS_GLOBAL_ORIGIN_DATA::default());
+        assert!(!s.has_origin());
     }
 
     #[test]

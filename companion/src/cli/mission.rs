@@ -22,6 +22,7 @@ use propsonar_control::{ControlLaw, ControllerConfig, OutputKind};
 use propsonar_dialect::propsonar::MavMessage;
 use propsonar_dialect::MavHeader;
 use propsonar_router::node::{drive, DriveEnd, Instant, Node, Sender};
+use propsonar_sitl::truth_report::{truth_from, TRUTH_FRESH_S};
 
 /// Longest sleep of the driver between the core's timers: the stop flag is watched this often.
 const MAX_IDLE: Duration = propsonar_autopilot::companion::CONTROL_PERIOD;
@@ -163,10 +164,21 @@ struct MissionNode<'a> {
     stop: Arc<AtomicBool>,
     deadline_s: f64,
     stopped_at_s: Option<f64>,
+    /// The simulated sensor's true distance ("SIM_TRUTH", real-autopilot SITL runs) and when.
+    truth: Option<(f64, f64)>,
 }
 
 impl Node for MissionNode<'_> {
     fn handle_message(&mut self, now: Instant, header: &MavHeader, message: &MavMessage) {
+        // the truth only from the configured acoustic sensor, for the log and the metrics
+        let sender = (u8::try_from(header.system_id).ok(), header.component_id);
+        let sensor = self.core.session().config().acoustic_sensor_id;
+        if sender == (Some(sensor.0), sensor.1) {
+            if let Some(d) = truth_from(message) {
+                self.truth = Some((now.as_secs_f64(), d));
+                return;
+            }
+        }
         self.core.handle_message(now, header, message);
     }
 
@@ -186,7 +198,8 @@ impl Node for MissionNode<'_> {
             tracing::warn!(t_s = now_s, "stopping: handing the vehicle back");
             self.core.release(now);
         }
-        if self.core.handle_tick(now, None) {
+        let truth = self.truth.filter(|&(t, _)| now_s - t <= TRUTH_FRESH_S).map(|(_, d)| d);
+        if self.core.handle_tick(now, truth) {
             self.log.append(self.core.runner().log());
         }
     }
@@ -260,6 +273,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             stop: stop.clone(),
             deadline_s,
             stopped_at_s: None,
+            truth: None,
         };
         let hard_deadline = Duration::from_secs_f64(deadline_s) + RELEASE_GRACE;
         let end = drive(&mut node, &mut internal, MAX_IDLE, Some(hard_deadline)).await;
