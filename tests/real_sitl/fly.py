@@ -14,6 +14,7 @@ import argparse
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -37,6 +38,32 @@ def ardupilot_dir() -> Path:
 
 def px4_dir() -> Path:
     return Path(os.environ.get("PX4_DIR", SHARED_SITL / "px4"))
+
+
+def px4_build(work: Path) -> Path:
+    """PX4's build folder with working `px4-*` command links. PX4 runs its startup script through
+    those links (px4-param, px4-mavlink, ...); a tree copied without symbolic links has them as
+    plain files holding the text "px4" (not executable: the script fails with "Permission
+    denied"). Then a shadow bin/ in `work` gets the binary and real links; etc/ stays shared."""
+    real = px4_dir() / "build/px4_sitl_default"
+    links = [f for f in (real / "bin").glob("px4-*") if f.name != "px4-alias.sh"]
+    if all(os.access(f, os.X_OK) for f in links):
+        return real
+    shadow = work / "px4_sitl_default"
+    (shadow / "bin").mkdir(parents=True, exist_ok=True)
+    # a copy, not a link: PX4 puts the folder of its resolved binary first on the PATH
+    shutil.copy2(real / "bin/px4", shadow / "bin/px4")
+    for f in (real / "bin").iterdir():
+        target = shadow / "bin" / f.name
+        if f.name == "px4" or target.exists() or target.is_symlink():
+            continue
+        if f.is_file() and f.read_bytes().strip() == b"px4":
+            target.symlink_to("px4")
+        else:
+            shutil.copy2(f, target)
+    if not (shadow / "etc").exists():
+        (shadow / "etc").symlink_to(real / "etc")
+    return shadow
 
 
 def available(flavour: str) -> str | None:
@@ -79,10 +106,19 @@ def request_interval(m, msg_id: int, interval_us: int):
                             msg_id, interval_us, 0, 0, 0, 0, 0)
 
 
+# The autopilot's STATUSTEXTs seen while waiting (pre-arm failures), for the log.
+STATUSTEXTS: list[str] = []
+
+
 def wait_msg(m, types, timeout_s, cond=lambda msg: True):
+    types = [types] if isinstance(types, str) else list(types)
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        msg = m.recv_match(type=types, blocking=True, timeout=0.5)
+        msg = m.recv_match(type=types + ["STATUSTEXT"], blocking=True, timeout=0.5)
+        if msg is not None and msg.get_type() == "STATUSTEXT" and "STATUSTEXT" not in types:
+            if not STATUSTEXTS or STATUSTEXTS[-1] != msg.text:
+                STATUSTEXTS.append(msg.text)
+            continue
         if msg is not None and cond(msg):
             return msg
     return None
@@ -106,10 +142,18 @@ class Observer:
         self.modes = []
         self.alt_m = None
         self.last = {}
+        self.sticks_centred = False
 
     def pump(self, duration_s: float):
         deadline = time.monotonic() + duration_s
+        next_sticks = 0.0
         while time.monotonic() < deadline:
+            if self.sticks_centred and time.monotonic() >= next_sticks:
+                # the pilot's sticks centred, as in a real hover: ArduPilot's LOITER flies them
+                # (SITL's throttle input is otherwise at its minimum, and LOITER descends)
+                next_sticks = time.monotonic() + 0.2
+                self.m.mav.rc_channels_override_send(self.m.target_system, self.m.target_component,
+                                                     1500, 1500, 1500, 1500, 0, 0, 0, 0)
             msg = self.m.recv_match(blocking=True, timeout=0.2)
             if msg is None:
                 continue
@@ -165,7 +209,7 @@ def arm_with_retries(attempt, log) -> bool:
         if attempt():
             return True
         time.sleep(2.0)
-    log(f"arming: refused for {ARM_TIMEOUT_S} s")
+    log(f"arming: refused for {ARM_TIMEOUT_S} s; the autopilot said: {sorted(set(STATUSTEXTS))}")
     return False
 
 
@@ -269,7 +313,7 @@ def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
             mission_links = ["--link", "tcp-client:127.0.0.1:5763"]
             takeoff = ardupilot_takeoff
         else:
-            px4 = px4_dir() / "build/px4_sitl_default"
+            px4 = px4_build(work)
             env = dict(os.environ, PX4_SYS_AUTOSTART="10040", PX4_SIM_MODEL="sihsim_quadx",
                        PX4_SIMULATOR="sihsim", HEADLESS="1")
             procs.append(Proc([px4 / "bin/px4", "-d", "-w", work, px4 / "etc"],
@@ -306,6 +350,7 @@ def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
         if not took_off:
             return summary
         obs = Observer(pilot, out)
+        obs.sticks_centred = flavour == "ardupilot"
         obs.pump(3.0)
         summary["ingested_before_mission"] = obs.ingested
         run = Proc([propsonar, "mission", mission, *mission_links,
@@ -317,10 +362,12 @@ def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
             obs.pump(1.0)
         summary["mission_exit"] = run.p.poll()
         end_t = time.monotonic() - obs.t0
-        obs.pump(5.0)
+        summary["alt_at_hand_back_m"] = obs.alt_m
+        obs.pump(10.0)  # 10 s after the hand-back: still hovering where it was handed back
         summary["ingested"] = obs.ingested
         summary["hold_after"] = hovering_in_hold(flavour, obs, end_t)
         summary["alt_after_m"] = obs.alt_m
+        summary["load"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
         obs.close()
         if (out / "metrics.json").exists():
             summary["metrics"] = json.loads((out / "metrics.json").read_text())
@@ -331,8 +378,8 @@ def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
             if p.wait(3) is None:
                 p.kill()
         if flavour == "px4":
-            subprocess.run([px4_dir() / "build/px4_sitl_default/bin/px4-shutdown"], cwd=work,
-                           timeout=10, capture_output=True)
+            subprocess.run([px4_build(work) / "bin/px4-shutdown"], cwd=work, timeout=10,
+                           capture_output=True)
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
         notes.close()
 
@@ -348,7 +395,7 @@ def main():
     if why:
         print(f"skip: {why}")
         return 0
-    summary = fly(args.flavour, args.out, args.mission, args.bin)
+    summary = fly(args.flavour, args.out.resolve(), args.mission.resolve(), args.bin.resolve())
     print(json.dumps(summary, indent=2))
     return 0
 

@@ -14,6 +14,8 @@ from pathlib import Path
 SS_ERROR_MAX_MM = 5.0
 OVERSHOOT_MAX_PCT = 20.0
 UNDER_LOWEST_TARGET_MAX_M = 0.010
+# The hover after the hand-back: the altitude 10 s later within this of the one at the hand-back.
+HOVER_ALT_TOLERANCE_M = 0.3
 
 
 def check(run: Path):
@@ -48,8 +50,49 @@ def check(run: Path):
     min_allowed = s.get("min_distance_m", 0.08)
     limit("no commanded target inside the minimum distance",
           min_cmd is not None and min_cmd >= min_allowed - 1e-9, min_cmd)
-    limit("hand-back: hovering in LOITER / Hold", s.get("hold_after"), s.get("hold_after"))
+    limit("hand-back: in LOITER / Hold (HEARTBEAT)", s.get("hold_after"), s.get("hold_after"))
+    alt, alt0 = s.get("alt_after_m"), s.get("alt_at_hand_back_m")
+    limit(f"hand-back: still hovering 10 s later (altitude within {HOVER_ALT_TOLERANCE_M} m)",
+          alt is not None and alt0 is not None and abs(alt - alt0) <= HOVER_ALT_TOLERANCE_M
+          and alt > 0.5, alt)
     return s, sq, results
+
+
+def plot(run: Path, flavour: str, out_dir: Path):
+    """The flight as a PNG beside the report: target, true and estimated distance, commanded
+    distance (None when matplotlib is missing or there is no log)."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    if not (run / "mission.csv").exists():
+        return None
+    with open(run / "mission.csv") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return None
+
+    def col(name):
+        return [float(r[name]) * 1000 if r.get(name) else float("nan") for r in rows]
+
+    t = [float(r["time_s"]) for r in rows]
+    fig, ax = plt.subplots(figsize=(10, 4))
+    ax.plot(t, col("target_m"), "k--", lw=1, label="target")
+    ax.plot(t, col("commanded_distance_m"), lw=0.8, alpha=0.6, label="commanded distance")
+    ax.plot(t, col("estimate_m"), lw=0.8, label="sensor estimate")
+    ax.plot(t, col("truth_m"), lw=1.5, label="true distance (simulator)")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("distance to the wall (mm)")
+    ax.set_title(f"{flavour}: sitl-square")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    name = f"real-sitl-{flavour}.png"
+    fig.savefig(out_dir / name, dpi=90)
+    plt.close(fig)
+    return name
 
 
 def fmt(v):
@@ -84,6 +127,11 @@ def main():
         if sq:
             lines += ["", "Square metrics (truth reference): " + ", ".join(
                 f"{k} {fmt(v)}" for k, v in sq.items())]
+        png = plot(run, s["flavour"], args.out.parent)
+        if png:
+            lines += ["", f"![{s['flavour']} flight]({png})"]
+        if s.get("load"):
+            lines += ["", f"Load average during the flight: {s['load']}"]
         lines.append("")
     args.out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
