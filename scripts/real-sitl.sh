@@ -3,7 +3,8 @@
 # ARDUPILOT_DIR / PX4_DIR (default ../shared/sitl beside the repo), `propsonar sitl --sensor-only`
 # feeding the autopilot, `propsonar mission` flying examples/missions/sitl-square.toml, checked by
 # tests/real_sitl/report.py against the limits of the issue. Skips, saying so, where a SITL is absent.
-# `--record` writes docs/results/real-sitl.md; otherwise the report goes to target/real-sitl/.
+# `--record` writes docs/results/real-sitl.md (and its plots); otherwise the report goes to
+# target/real-sitl/. REAL_SITL_FLAVOURS="ardupilot" flies one autopilot only.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
@@ -15,7 +16,8 @@ bin="${PROPSONAR_BIN:-$root/target/debug/propsonar}"
 shared="$root/../shared/sitl"
 mkdir -p "$out"
 runs=()
-for flavour in ardupilot px4; do
+# REAL_SITL_FLAVOURS picks the autopilots (default both).
+for flavour in ${REAL_SITL_FLAVOURS:-ardupilot px4}; do
     case $flavour in
         ardupilot) dir="${ARDUPILOT_DIR:-$shared/ardupilot}"; exe="$dir/build/sitl/bin/arducopter" ;;
         px4) dir="${PX4_DIR:-$shared/px4}"; exe="$dir/build/px4_sitl_default/bin/px4" ;;
