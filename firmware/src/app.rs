@@ -322,6 +322,9 @@ impl<'e> App<'e> {
             self.last_sound = Some(now);
         }
         self.estimates_since_status += 1;
+        // full resolution first, so a companion never uses the centimetre copy as well
+        let full = telemetry::full_range(&self.params, &est, now);
+        self.send(&full);
         let msg = telemetry::distance_sensor(&self.params, &est, now);
         self.send(&msg);
     }

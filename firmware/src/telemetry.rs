@@ -1,4 +1,5 @@
-//! Outgoing messages built from the app's state: HEARTBEAT, DISTANCE_SENSOR (dialect builder),
+//! Outgoing messages built from the app's state: HEARTBEAT, PROPSONAR_RANGE and DISTANCE_SENSOR
+//! (dialect builders),
 //! PROPSONAR_STATUS, PROPSONAR_DELAY_SERIES (dialect slicer), PARAM_VALUE, COMMAND_ACK and
 //! AUTOPILOT_VERSION. Pure functions: no queues, no time source.
 
@@ -12,6 +13,7 @@ use propsonar_dialect::propsonar::{
     AUTOPILOT_VERSION_DATA, COMMAND_ACK_DATA, HEARTBEAT_DATA, PARAM_VALUE_DATA,
     PROPSONAR_STATUS_DATA,
 };
+use propsonar_dialect::range::{propsonar_range_from_estimate, RangeEstimate};
 use propsonar_dsp::{Estimate, Extraction, Method};
 use propsonar_time::Instant;
 
@@ -53,6 +55,23 @@ pub fn distance_sensor(params: &Params, est: &Estimate, now: Instant) -> OutMess
         est.quality,
         est.variance_m2,
         est.detected,
+    ))
+}
+
+/// Microphones of the board (front and rear).
+const MIC_COUNT: u8 = 2;
+
+/// PROPSONAR_RANGE for `est` (its full-resolution distance), sent just before its DISTANCE_SENSOR.
+pub fn full_range(params: &Params, est: &Estimate, now: Instant) -> OutMessage {
+    let estimate = RangeEstimate::new(
+        (est.distance_m, est.delay_s, est.quality, est.variance_m2, est.detected),
+        MIC_COUNT,
+    );
+    let time_usec = now.as_nanos() / 1000;
+    OutMessage::PROPSONAR_RANGE(propsonar_range_from_estimate(
+        &distance_config(params),
+        time_usec,
+        &estimate,
     ))
 }
 

@@ -1,4 +1,5 @@
-//! What the sensor streams on its own: HEARTBEAT 1 Hz, DISTANCE_SENSOR per estimate, status 1 Hz,
+//! What the sensor streams on its own: HEARTBEAT 1 Hz, PROPSONAR_RANGE and DISTANCE_SENSOR per
+//! estimate, status 1 Hz,
 //! the delay series, the same frames on both ports, from the vehicle's sysid.
 
 use propsonar_dialect::propsonar::{
@@ -42,6 +43,41 @@ fn distance_sensor_at_the_estimate_rate_with_the_wall_distance() {
         settled.len(),
         settled.iter().map(|(_, d)| d.current_distance).collect::<Vec<_>>()
     );
+}
+
+/// Every estimate goes out twice: PROPSONAR_RANGE at full resolution, then DISTANCE_SENSOR in
+/// centimetres; the two agree to the rounding, and the float one is not rounded.
+#[test]
+fn propsonar_range_beside_every_distance_sensor_at_full_resolution() {
+    let mut b = Bench::after_playing(Scene::render(3.0, Some(0.8), 0.02, 11));
+    let msgs = b.take(Port::Telem);
+    let ds = only!(msgs, DISTANCE_SENSOR);
+    let full = only!(msgs, PROPSONAR_RANGE);
+    assert_eq!(full.len(), ds.len(), "one PROPSONAR_RANGE per DISTANCE_SENSOR");
+    // each PROPSONAR_RANGE comes just before its DISTANCE_SENSOR
+    let kinds: Vec<bool> = msgs
+        .iter()
+        .filter_map(|(_, m)| match m {
+            propsonar_dialect::propsonar::MavMessage::PROPSONAR_RANGE(_) => Some(true),
+            propsonar_dialect::propsonar::MavMessage::DISTANCE_SENSOR(_) => Some(false),
+            _ => None,
+        })
+        .collect();
+    assert!(kinds.chunks(2).all(|c| c == [true, false]), "{kinds:?}");
+    let mut off_grid = 0;
+    for ((h, r), (_, d)) in full.iter().zip(&ds) {
+        assert_eq!((h.system_id as u8, h.component_id), SENSOR);
+        assert_eq!(r.orientation, MavSensorOrientation::MAV_SENSOR_ROTATION_NONE);
+        assert_eq!((r.reflector, r.mic_count), (0, 2));
+        assert_eq!(u64::from(d.time_boot_ms), r.time_usec / 1000);
+        if d.signal_quality > 1 {
+            assert_eq!(r.reflector_count, 1);
+            let cm = (r.distance_m * 100.0).round() as u16;
+            assert_eq!(cm.max(d.min_distance), d.current_distance, "{} m", r.distance_m);
+            off_grid += usize::from((r.distance_m * 100.0 - f32::from(cm)).abs() > 1e-3);
+        }
+    }
+    assert!(off_grid * 2 > full.len(), "the float distances are not whole centimetres");
 }
 
 #[test]
