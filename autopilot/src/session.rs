@@ -10,9 +10,10 @@
 //!
 //! Trust: the autopilot is the configured (sysid, compid), not whoever heartbeats first; ranges
 //! come only from the configured sensors (and only signed frames when `require_signed_sensors`);
-//! everything else is counted and logged (rate-limited), never used. The acoustic sensor's range
-//! is its PROPSONAR_RANGE (full resolution) while that keeps coming, DISTANCE_SENSOR's
-//! centimetres otherwise ([`crate::full_range`]).
+//! everything else is counted and logged (rate-limited), never used. With
+//! `SessionConfig::full_range` the acoustic sensor's range is its PROPSONAR_RANGE (full
+//! resolution) while that keeps coming, DISTANCE_SENSOR's centimetres otherwise
+//! ([`crate::full_range`]).
 
 use std::collections::VecDeque;
 
@@ -84,6 +85,11 @@ pub struct SessionConfig {
     pub require_signed_sensors: bool,
     /// LOCAL_POSITION_NED / ATTITUDE rate asked from the autopilot (Hz).
     pub stream_rate_hz: f64,
+    /// Control on the acoustic sensor's PROPSONAR_RANGE (float metres) while it comes, instead of
+    /// DISTANCE_SENSOR's centimetres. Off by default: with it `propsonar demo`'s beam square
+    /// error went from 1.7 mm to 44.9 mm (the cause is not found yet); PROPSONAR_RANGE from any
+    /// other sender is counted as foreign either way.
+    pub full_range: bool,
 }
 
 impl SessionConfig {
@@ -116,6 +122,7 @@ impl Default for SessionConfig {
             rangefinder_id: (1, RANGEFINDER_COMPONENT_ID),
             require_signed_sensors: false,
             stream_rate_hz: STREAM_RATE_HZ,
+            full_range: false,
         }
     }
 }
@@ -421,6 +428,9 @@ impl AutopilotSession {
         let trusted = signed || !self.config.require_signed_sensors;
         if sender != self.config.acoustic_sensor_id || !trusted {
             return self.foreign_range(now_s, sender, signed, "PROPSONAR_RANGE");
+        }
+        if !self.config.full_range {
+            return None; // the configured sensor's, but control runs on DISTANCE_SENSOR
         }
         let sample = full_range_sample(r)?;
         self.full_range_s = Some(now_s);
@@ -1061,7 +1071,8 @@ mod tests {
     /// stops (an older firmware, a lost stream).
     #[test]
     fn the_acoustic_range_comes_from_propsonar_range_when_present() {
-        let mut s = AutopilotSession::new(SessionConfig::default());
+        let mut s =
+            AutopilotSession::new(SessionConfig { full_range: true, ..SessionConfig::default() });
         let sensor = from(1, 158);
         let Some(Observation::Range { sample, source }) =
             s.handle_message(at(0.0), &sensor, &full_range(0.1234))
@@ -1098,7 +1109,8 @@ mod tests {
     /// Without PROPSONAR_RANGE (another sensor, an older firmware), DISTANCE_SENSOR's centimetres.
     #[test]
     fn without_propsonar_range_the_distance_sensor_centimetres_are_used() {
-        let mut s = AutopilotSession::new(SessionConfig::default());
+        let mut s =
+            AutopilotSession::new(SessionConfig { full_range: true, ..SessionConfig::default() });
         for i in 0..5 {
             let obs = s.handle_message(at(0.05 * f64::from(i)), &from(1, 158), &ds(31));
             assert!(
@@ -1107,6 +1119,11 @@ mod tests {
             );
         }
         assert_eq!(s.full_ranges(), 0);
+        // off (the default): the sensor's PROPSONAR_RANGE is not used, nor counted as foreign
+        let mut s = AutopilotSession::new(SessionConfig::default());
+        assert_eq!(s.handle_message(at(0.0), &from(1, 158), &full_range(0.1234)), None);
+        assert!(s.handle_message(at(0.01), &from(1, 158), &ds(12)).is_some());
+        assert_eq!((s.full_ranges(), s.foreign().ranges), (0, 0));
     }
 
     /// A PROPSONAR_RANGE from anyone but the configured acoustic sensor is counted and never used,
@@ -1125,7 +1142,11 @@ mod tests {
             "{real:?}"
         );
         // unsigned where signing is required: not used either
-        let cfg = SessionConfig { require_signed_sensors: true, ..SessionConfig::default() };
+        let cfg = SessionConfig {
+            require_signed_sensors: true,
+            full_range: true,
+            ..SessionConfig::default()
+        };
         let mut s = AutopilotSession::new(cfg);
         assert_eq!(s.handle_frame(at(0.0), &from(1, 158), &full_range(0.2), false), None);
         assert_eq!(s.foreign().ranges, 1);
