@@ -55,3 +55,11 @@ pub struct RangeEstimate {
     /// Microphones the estimate used.
     pub mic_count: u8,
 }
+
+impl RangeEstimate {
+    /// From the estimator's fields (dsp::Estimate's, in its order) and the array's mic count.
+    pub const fn new(e: (f32, f32, u8, f32, bool), mic_count: u8) -> Self {
+        let (distance_m, delay_s, quality, variance_m2, detected) = e;
+        RangeEstimate { distance_m, delay_s, quality, variance_m2, detected, mic_count }
+    }
+}

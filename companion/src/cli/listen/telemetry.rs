@@ -95,14 +95,10 @@ impl SensorTelemetry {
         mut out: impl FnMut(&[u8]),
     ) {
         let time_boot_ms = (time_s * 1000.0).min(f64::from(u32::MAX)) as u32;
-        let full = RangeEstimate {
-            distance_m: est.distance_m,
-            delay_s: est.delay_s,
-            quality: est.quality,
-            variance_m2: est.variance_m2,
-            detected: est.detected,
-            mic_count: MIC_COUNT,
-        };
+        let full = RangeEstimate::new(
+            (est.distance_m, est.delay_s, est.quality, est.variance_m2, est.detected),
+            MIC_COUNT,
+        );
         let time_usec = (time_s.max(0.0) * 1e6) as u64;
         let range = propsonar_range_from_estimate(&self.distance, time_usec, &full);
         self.emit(&MavMessage::PROPSONAR_RANGE(range), &mut out);
