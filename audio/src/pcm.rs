@@ -64,12 +64,16 @@ pub fn decode(
     let width = layout.container_bytes;
     let frame = channels * width;
     match (layout.kind, width, layout.valid_bits) {
-        (SampleKind::Int, 2, 16) => deinterleave(bytes, frame, width, frames, block, |b| {
-            f32::from(i16::from_le_bytes([b[0], b[1]])) * (1.0 / 32768.0)
-        }),
-        (SampleKind::Float, 4, 32) => deinterleave(bytes, frame, width, frames, block, |b| {
-            f32::from_le_bytes([b[0], b[1], b[2], b[3]])
-        }),
+        (SampleKind::Int, 2, 16) => {
+            let sample = |b: [u8; 2]| f32::from(i16::from_le_bytes(b)) * (1.0 / 32768.0);
+            match block {
+                [front, rear] => deinterleave_stereo::<2, 4>(bytes, frames, front, rear, sample),
+                _ => deinterleave(bytes, frame, frames, block, sample),
+            }
+        }
+        (SampleKind::Float, 4, 32) => {
+            deinterleave(bytes, frame, frames, block, |b: [u8; 4]| f32::from_le_bytes(b))
+        }
         (SampleKind::Float, _, _) => {
             return Err(format!("{}-bit float in {width}-byte containers", layout.valid_bits))
         }
@@ -150,20 +154,47 @@ fn check_justification(
     }
 }
 
-/// Channel by channel: sequential writes into outputs sized up front.
-fn deinterleave(
+/// Two channels of `W`-byte samples in `F = 2 W`-byte frames (what `estimate` reads): fixed-size
+/// frames, so no index check per sample.
+fn deinterleave_stereo<const W: usize, const F: usize>(
+    bytes: &[u8],
+    frames: usize,
+    front: &mut Vec<f32>,
+    rear: &mut Vec<f32>,
+    sample: impl Fn([u8; W]) -> f32,
+) {
+    let bytes = bytes.get(..frames * F).unwrap_or(bytes);
+    for (c, out) in [front, rear].into_iter().enumerate() {
+        out.clear();
+        let at = if c == 0 { 0 } else { W };
+        out.extend(bytes.chunks_exact(F).map(|f| {
+            let mut b = [0u8; W];
+            if let Some(frame) = f.first_chunk::<F>() {
+                b.copy_from_slice(&frame[at..at + W]);
+            }
+            sample(b)
+        }));
+    }
+}
+
+/// Channel by channel: each output is cleared and extended from an exact-size iterator (no
+/// zero-fill first: resizing to zeros and overwriting was 3 % of `propsonar estimate`).
+fn deinterleave<const WIDTH: usize>(
     bytes: &[u8],
     frame: usize,
-    width: usize,
     frames: usize,
     block: &mut [Vec<f32>],
-    sample: impl Fn(&[u8]) -> f32,
+    sample: impl Fn([u8; WIDTH]) -> f32,
 ) {
+    // Exactly `frames` frames (an exact-size slice: extend writes without a check per sample).
+    let bytes = bytes.get(..frames * frame).unwrap_or(bytes);
     for (c, out) in block.iter_mut().enumerate() {
-        out.resize(frames, 0.0);
-        let at = bytes.chunks_exact(frame).map(|f| &f[c * width..]);
-        for (o, b) in out.iter_mut().zip(at) {
-            *o = sample(b);
-        }
+        out.clear();
+        let at = c * WIDTH;
+        out.extend(bytes.chunks_exact(frame).map(|f| {
+            let mut b = [0u8; WIDTH];
+            b.copy_from_slice(&f[at..at + WIDTH]);
+            sample(b)
+        }));
     }
 }

@@ -29,6 +29,7 @@ pub(crate) struct BinCsd {
 
 /// The weighted beam cross-spectrum for beams `h` and `q` (the reference implementation: any
 /// steering). `None` where the weighting's denominator vanishes.
+#[inline]
 pub(crate) fn general(
     h: [Complex32; 2],
     q: [Complex32; 2],
@@ -68,7 +69,9 @@ pub(crate) struct DifferentialPhasors {
 }
 
 /// The weighted differential-beam cross-spectrum in closed form (`eps2` = the compensation's
-/// regularisation eps^2). Equal to [`general`] with the differential h and q.
+/// regularisation eps^2). Equal to [`general`] with the differential h and q. Inlined into the
+/// per-bin loop (a call per bin was a tenth of `propsonar estimate`).
+#[inline(always)]
 pub(crate) fn differential(
     ph: DifferentialPhasors,
     r: BinCsd,

@@ -243,6 +243,11 @@ pub struct EstimatorConfig {
     pub max_speed_m_s: f32,
     /// Quality (0..=100) from which an estimate counts as `detected`.
     pub detect_quality: u8,
+    /// Adaptive averaging (`crate::adaptive`), 0 = off (default): a second, long exponential CSD
+    /// average of up to this many frames (> `csd_frames`, <= 64) gives the estimate while the wall
+    /// holds still, and restarts from the short `csd_frames` average when that one confirms a
+    /// different lag (a step). Needs `Averaging::Exponential`.
+    pub adaptive_csd_frames: usize,
 }
 
 /// Default band edges: below ~300 Hz a 15 mm differential pair needs > 20 dB of compensation and
@@ -288,6 +293,7 @@ impl Default for EstimatorConfig {
             max_distance_m: DEFAULT_MAX_DISTANCE_M,
             max_speed_m_s: DEFAULT_MAX_SPEED_M_S,
             detect_quality: DEFAULT_DETECT_QUALITY,
+            adaptive_csd_frames: 0,
         }
     }
 }
@@ -363,6 +369,14 @@ impl EstimatorConfig {
         if self.detect_quality > 100 {
             return Err(ConfigError::DetectQuality { got: self.detect_quality });
         }
+        let long = self.adaptive_csd_frames;
+        if long != 0
+            && (long <= self.csd_frames
+                || long > MAX_CSD_FRAMES
+                || self.averaging != Averaging::Exponential)
+        {
+            return Err(ConfigError::AdaptiveCsdFrames { got: long, csd_frames: self.csd_frames });
+        }
         Ok(())
     }
 }
@@ -401,6 +415,11 @@ pub enum ConfigError {
     },
     DetectQuality {
         got: u8,
+    },
+    /// `adaptive_csd_frames` is not 0 and not in csd_frames+1..=64 with exponential averaging.
+    AdaptiveCsdFrames {
+        got: usize,
+        csd_frames: usize,
     },
     /// The estimator type was built for shorter frames (its `MAX_FRAME` const parameter).
     Capacity {
@@ -454,6 +473,12 @@ impl fmt::Display for ConfigError {
                 write!(f, "max_compensation_gain_db {got_db} must be in 0..=60")
             }
             Self::DetectQuality { got } => write!(f, "detect_quality {got} must be in 0..=100"),
+            Self::AdaptiveCsdFrames { got, csd_frames } => write!(
+                f,
+                "adaptive_csd_frames {got} must be 0 (off) or in {}..={MAX_CSD_FRAMES} with \
+                 exponential averaging",
+                csd_frames + 1
+            ),
             Self::Capacity { frame_len, capacity } => write!(
                 f,
                 "frame_len {frame_len} exceeds this estimator's capacity of {capacity} samples"

@@ -204,6 +204,20 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
         Ok(())
     }
 
+    /// Restarts this estimator's average from `other`'s (same frame, band and method, another
+    /// `csd_frames`; `crate::adaptive`): its averaged CSD, its track and its frame count, capped
+    /// at its own `csd_frames`, so this exponential average goes on as a cumulative mean from
+    /// there and lengthens again up to its `csd_frames`.
+    pub(crate) fn adopt_average(&mut self, other: &Self) {
+        let len = 2 * self.plan.band_bins.min(other.plan.band_bins);
+        self.auto[..len].copy_from_slice(&other.auto[..len]);
+        self.cross[..len].copy_from_slice(&other.cross[..len]);
+        self.window[..len / 2].copy_from_slice(&other.window[..len / 2]);
+        self.frames_seen = other.frames_seen.min(other.csd_frames_u32());
+        self.tracker = other.tracker;
+        self.last_psr = other.last_psr;
+    }
+
     pub fn clear_baseline(&mut self) {
         self.has_baseline = false;
     }
@@ -254,9 +268,16 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
     /// X[k+1]) / 4, exactly. Three taps on the band bins instead of N window multiplies per frame
     /// (the time-domain window was 11 % of `propsonar estimate`). Needs 1 <= k < n / 2 (the plan's
     /// band guarantees it).
-    #[inline]
+    #[inline(always)]
     fn hann_bin(&self, k: usize) -> Complex32 {
         let half = self.plan.half;
+        // Inside (2 <= k, k + 1 < half) the three bins are plain pairs: read them at once.
+        if k >= 2 && k + 1 < half {
+            if let Some(&[lr, li, cr, ci, rr, ri]) = self.time.get(2 * k - 2..2 * k + 4) {
+                let at = |re: f32, im: f32| Complex32::new(re, im);
+                return at(cr, ci) * 0.5 - (at(lr, li) + at(rr, ri)) * 0.25;
+            }
+        }
         let at = |k: usize| match k {
             0 => Complex32::new(self.time[0], 0.0),
             k if k == half => Complex32::new(self.time[1], 0.0),
@@ -400,7 +421,9 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
             [phasor(tu1), phasor(tu2), phasor(tv1), phasor(tv2)]
         };
         for i in 0..nb {
-            let [a, b, c, d] = phasors.each_mut().map(|p| p.next_value());
+            // Four explicit steps: `each_mut().map(..)` was not inlined (4 % of the run).
+            let [pa, pb, pc, pd] = &mut phasors;
+            let (a, b, c, d) = (pa.next_value(), pb.next_value(), pc.next_value(), pd.next_value());
             let r = BinCsd {
                 s11: self.auto[2 * i],
                 s22: self.auto[2 * i + 1],
@@ -482,7 +505,9 @@ impl<F: Fft, const MAX_FRAME: usize> Estimator<F, MAX_FRAME> {
     /// Packs an in-band spectrum into the work buffer (zero elsewhere) and inverse-transforms it.
     fn inverse_of_band(&mut self, what: BandTransform) {
         let (n, k_lo, nb) = (self.plan.n, self.plan.k_lo, self.plan.band_bins);
-        self.time[..n].fill(0.0);
+        // Only the bins outside the band are zeroed: the loop below writes every band bin.
+        self.time[..2 * k_lo].fill(0.0);
+        self.time[2 * (k_lo + nb)..n].fill(0.0);
         for i in 0..nb {
             let v = match what {
                 BandTransform::Weighted => Complex32::new(self.bins[2 * i], self.bins[2 * i + 1]),

@@ -38,9 +38,11 @@ pub(crate) fn local_maxima(
     out: &mut [Candidate; MAX_CANDIDATES],
 ) -> usize {
     let mut count = 0;
-    for i in lo..=hi {
-        let v = signal[i];
-        if !(v > signal[i - 1] && v >= signal[i + 1]) {
+    // Windows of (left, centre, right): no bounds check per bin.
+    let Some(span) = signal.get(lo.wrapping_sub(1)..hi.saturating_add(2)) else { return 0 };
+    for (offset, w) in span.windows(3).enumerate() {
+        let (i, v) = (lo + offset, w[1]);
+        if !(v > w[0] && v >= w[2]) {
             continue;
         }
         // insertion into the sorted top list
@@ -121,13 +123,19 @@ pub(crate) fn side_lobe_stats(
     exclude: (usize, usize),
 ) -> (f32, f32) {
     let (mut sum, mut sum2, mut count) = (0.0f64, 0.0f64, 0u32);
-    for (i, &v) in signal.iter().enumerate().take(hi + 1).skip(lo) {
-        if i >= exclude.0 && i <= exclude.1 {
-            continue;
+    // The bins below and above the excluded range, in order (the same sums as one loop that
+    // skips it, without a branch per bin).
+    let end = signal.len().min(hi.saturating_add(1));
+    let lo = lo.min(end);
+    let below_end = exclude.0.clamp(lo, end);
+    let below = lo..below_end;
+    let above = exclude.1.saturating_add(1).clamp(below_end, end)..end;
+    for range in [below, above] {
+        for &v in &signal[range] {
+            sum += f64::from(v);
+            sum2 += f64::from(v) * f64::from(v);
+            count += 1;
         }
-        sum += f64::from(v);
-        sum2 += f64::from(v) * f64::from(v);
-        count += 1;
     }
     if count < 2 {
         return (0.0, 0.0);

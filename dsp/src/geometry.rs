@@ -187,11 +187,12 @@ impl Geometry {
         }
         for _ in 0..INVERSE_BISECTION_STEPS {
             let mid = 0.5 * (low + high);
-            if self.echo_delay_s(mid) < delay_s {
-                low = mid;
-            } else {
-                high = mid;
+            let (l, h) = if self.echo_delay_s(mid) < delay_s { (mid, high) } else { (low, mid) };
+            // A step that changes nothing is a fixed point: every later step would repeat it.
+            if l == low && h == high {
+                break;
             }
+            (low, high) = (l, h);
         }
         0.5 * (low + high)
     }

@@ -17,6 +17,7 @@
 #![cfg_attr(not(test), no_std)]
 #![deny(unsafe_code)]
 
+pub mod adaptive;
 mod beam;
 pub mod config;
 pub mod estimator;
@@ -30,6 +31,7 @@ mod phasor;
 mod plan;
 mod refine;
 
+pub use adaptive::AdaptiveEstimator;
 pub use config::{
     Averaging, ConfigError, DirectPath, EstimatorConfig, Extraction, FrameError, Method,
     ParseEnumError, PeakSignal, SpectralWindow, Steering, Weighting,

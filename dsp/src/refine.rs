@@ -30,23 +30,32 @@ struct Taylor {
 
 impl BandSpectrum<'_> {
     /// x(t) and h(t) (real series and its Hilbert transform) with two derivatives at lag `t` bins:
-    /// x = 2/N sum Re(E z), h = 2/N sum Im(E z), z = e^{j w_k t}, w_k = 2 pi k / N.
-    fn evaluate(&self, lag_bins: f32) -> (Taylor, Taylor) {
+    /// x = 2/N sum Re(E z), h = 2/N sum Im(E z), z = e^{j w_k t}, w_k = 2 pi k / N. `REAL` and
+    /// `QUAD` say which of the two are wanted (the other comes back zero): the sums of each are
+    /// the same operations in the same order either way.
+    #[inline(always)]
+    fn evaluate<const REAL: bool, const QUAD: bool>(&self, lag_bins: f32) -> (Taylor, Taylor) {
         let n = self.n as f64;
         let step = core::f64::consts::TAU * f64::from(lag_bins) / n;
         let mut z = Phasor::new(step * self.k_lo as f64, step);
         let (mut x, mut x1, mut x2) = (0.0f32, 0.0f32, 0.0f32);
         let (mut h, mut h1, mut h2) = (0.0f32, 0.0f32, 0.0f32);
+        // N is a power of two: multiplying by 1 / N is exactly dividing by it (and cheaper).
+        let inv_n = 1.0 / self.n as f32;
         for (i, pair) in self.bins.chunks_exact(2).enumerate() {
             let e = Complex32::new(pair[0], pair[1]);
             let ez = e * z.next_value();
-            let w = core::f32::consts::TAU * (self.k_lo + i) as f32 / self.n as f32;
-            x += ez.re;
-            h += ez.im;
-            x1 -= w * ez.im;
-            h1 += w * ez.re;
-            x2 -= w * w * ez.re;
-            h2 -= w * w * ez.im;
+            let w = core::f32::consts::TAU * (self.k_lo + i) as f32 * inv_n;
+            if REAL {
+                x += ez.re;
+                x1 -= w * ez.im;
+                x2 -= w * w * ez.re;
+            }
+            if QUAD {
+                h += ez.im;
+                h1 += w * ez.re;
+                h2 -= w * w * ez.im;
+            }
         }
         let s = 2.0 / self.n as f32;
         (
@@ -57,15 +66,17 @@ impl BandSpectrum<'_> {
 
     /// The signal (to maximise) with derivatives; the envelope is maximised as its square.
     fn signal(&self, kind: PeakSignal, lag_bins: f32) -> Taylor {
-        let (x, h) = self.evaluate(lag_bins);
         match kind {
-            PeakSignal::Quadrature => h,
-            PeakSignal::Envelope => Taylor {
-                value: x.value * x.value + h.value * h.value,
-                d1: 2.0 * (x.value * x.d1 + h.value * h.d1),
-                d2: 2.0 * (x.d1 * x.d1 + x.value * x.d2 + h.d1 * h.d1 + h.value * h.d2),
-            },
-            PeakSignal::Real | PeakSignal::Auto => x,
+            PeakSignal::Quadrature => self.evaluate::<false, true>(lag_bins).1,
+            PeakSignal::Envelope => {
+                let (x, h) = self.evaluate::<true, true>(lag_bins);
+                Taylor {
+                    value: x.value * x.value + h.value * h.value,
+                    d1: 2.0 * (x.value * x.d1 + h.value * h.d1),
+                    d2: 2.0 * (x.d1 * x.d1 + x.value * x.d2 + h.d1 * h.d1 + h.value * h.d2),
+                }
+            }
+            PeakSignal::Real | PeakSignal::Auto => self.evaluate::<true, false>(lag_bins).0,
         }
     }
 

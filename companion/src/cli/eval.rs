@@ -81,6 +81,11 @@ pub struct Args {
     /// Distance test: only these sources (default: all; recorded with --quick).
     #[arg(long, value_delimiter = ',')]
     pub sources: Vec<String>,
+    /// Estimator config TOML (any EstimatorConfig field, e.g. `adaptive_csd_frames = 48`) that the
+    /// four method/extraction configs start from instead of the default (method and extraction
+    /// are set per config). Use with `--out` elsewhere than docs/results.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
 }
 
 /// The names in `wanted` (each must be one of `known`), or `default` when none were given.
@@ -101,6 +106,16 @@ fn pick(
             })
         })
         .collect()
+}
+
+/// The `--config` TOML as an estimator config, validated.
+fn load_config(path: &Path) -> Result<EstimatorConfig, CliError> {
+    let bad = |e: String| CliError::input(format!("--config {}: {e}", path.display()));
+    let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
+    let config: EstimatorConfig = toml::from_str(&text)
+        .map_err(|e| bad(e.message().lines().next().unwrap_or("invalid TOML").to_string()))?;
+    config.validate().map_err(|e| bad(e.to_string()))?;
+    Ok(config)
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> Result<(), CliError> {
@@ -152,6 +167,7 @@ impl Plan {
             &all_conditions,
             if args.quick { vec!["hard"] } else { vec!["snr20", "hard"] },
         )?;
+        let base = args.config.as_deref().map(load_config).transpose()?;
         std::fs::create_dir_all(&out)
             .map_err(|e| CliError::input(format!("--out {}: {e}", out.display())))?;
         Ok(Plan {
@@ -164,7 +180,13 @@ impl Plan {
             heatmap_conditions,
             method_configs: METHODS
                 .iter()
-                .map(|&(m, x)| (method_label(m, x), config(m, x)))
+                .map(|&(m, x)| {
+                    let c = match &base {
+                        Some(b) => EstimatorConfig { method: m, extraction: x, ..b.clone() },
+                        None => config(m, x),
+                    };
+                    (method_label(m, x), c)
+                })
                 .collect(),
             started: Instant::now(),
         })

@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 use propsonar_dsp::config::MAX_FRAME_LEN;
 use propsonar_dsp::geometry_file::load_geometry;
 use propsonar_dsp::{
-    ConfigError, Estimate, Estimator, EstimatorConfig, Extraction, FrameError, Framer, Geometry,
-    Method, RustFft,
+    AdaptiveEstimator, ConfigError, Estimate, Estimator, EstimatorConfig, Extraction, FrameError,
+    Framer, Geometry, Method, RustFft,
 };
 
 use crate::cli::CliError;
@@ -127,7 +127,8 @@ pub struct TimedEstimate {
 /// Audio blocks in, estimates out, frame by frame as hops complete.
 #[derive(Debug)]
 pub struct Pipeline {
-    estimator: Box<Estimator<RustFft>>,
+    /// The plain estimator unless the config asks for adaptive averaging.
+    estimator: Box<AdaptiveEstimator<RustFft>>,
     framer: Box<Framer<2, MAX_FRAME_LEN>>,
     frame_len: usize,
     hop: usize,
@@ -148,7 +149,7 @@ impl Pipeline {
         geometry: &Geometry,
         input: &str,
     ) -> Result<Self, CliError> {
-        let estimator = Estimator::<RustFft>::new(config.clone(), geometry)
+        let estimator = AdaptiveEstimator::<RustFft>::new(config.clone(), geometry)
             .map(Box::new)
             .map_err(|e| config_error(input, config.sample_rate_hz as u32, e))?;
         let (frame_len, hop) = (config.frame_len, config.hop_len.max(1));
@@ -194,7 +195,7 @@ impl Pipeline {
             match estimator.process_frame(f, r) {
                 Ok(estimate) => {
                     let time_s = (start + *frame_len as u64) as f64 / *sample_rate_hz;
-                    on_estimate(&TimedEstimate { time_s, estimate }, estimator);
+                    on_estimate(&TimedEstimate { time_s, estimate }, estimator.output());
                 }
                 Err(FrameError::NonFinite { .. } | FrameError::Length { .. }) => *non_finite += 1,
             }
@@ -227,7 +228,7 @@ impl Pipeline {
 
     /// The estimator (its config, its current delay series).
     pub fn estimator(&self) -> &Estimator<RustFft> {
-        &self.estimator
+        self.estimator.output()
     }
 }
 

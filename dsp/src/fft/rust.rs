@@ -58,9 +58,9 @@ impl Fft for RustFft {
         let half = self.len / 2;
         buf[0] = self.spectrum[0].re;
         buf[1] = self.spectrum[half].re;
-        for k in 1..half {
-            buf[2 * k] = self.spectrum[k].re;
-            buf[2 * k + 1] = self.spectrum[k].im;
+        for (pair, s) in buf[2..].chunks_exact_mut(2).zip(&self.spectrum[1..half]) {
+            pair[0] = s.re;
+            pair[1] = s.im;
         }
     }
 
@@ -69,15 +69,15 @@ impl Fft for RustFft {
             return;
         }
         let half = self.len / 2;
-        self.spectrum[0] = Complex::new(buf[0], 0.0);
-        self.spectrum[half] = Complex::new(buf[1], 0.0);
-        for k in 1..half {
-            self.spectrum[k] = Complex::new(buf[2 * k], buf[2 * k + 1]);
+        // The 1/N scale is applied to the spectrum instead of the output: N is a power of two,
+        // so scaling is exact and commutes with every rounding of the transform (bit-identical
+        // to scaling after it), and it rides on this copy instead of another pass.
+        let scale = 1.0 / self.len as f32;
+        self.spectrum[0] = Complex::new(buf[0] * scale, 0.0);
+        self.spectrum[half] = Complex::new(buf[1] * scale, 0.0);
+        for (s, pair) in self.spectrum[1..half].iter_mut().zip(buf[2..].chunks_exact(2)) {
+            *s = Complex::new(pair[0] * scale, pair[1] * scale);
         }
         let _ = self.inverse.process_with_scratch(&mut self.spectrum, buf, &mut self.scratch);
-        let scale = 1.0 / self.len as f32;
-        for x in buf.iter_mut() {
-            *x *= scale;
-        }
     }
 }

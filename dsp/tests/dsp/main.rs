@@ -3,6 +3,7 @@
 
 mod common;
 
+mod adaptive;
 mod backends_agree;
 mod config_errors;
 mod echo_analytic;
@@ -10,6 +11,7 @@ mod fft_backends;
 mod geometry;
 #[cfg(feature = "toml")]
 mod geometry_file;
+mod golden_bits;
 mod paper_rule;
 mod pipeline_reference;
 mod robustness;

@@ -1,7 +1,9 @@
 //! Runs the estimator over a recording frame by frame: the timed estimates, and optionally the
 //! delay series of every frame for the heatmap. Shared by `propsonar estimate` and the evaluation.
 
-use propsonar_dsp::{ConfigError, Estimate, Estimator, EstimatorConfig, Framer, Geometry, RustFft};
+use propsonar_dsp::{
+    AdaptiveEstimator, ConfigError, Estimate, Estimator, EstimatorConfig, Framer, Geometry, RustFft,
+};
 
 use crate::plot::heatmap::DelayHeatmap;
 
@@ -112,7 +114,8 @@ impl StreamingRun {
 /// The estimator and what it has given so far.
 #[derive(Debug)]
 struct FrameSink {
-    estimator: Box<Estimator<RustFft>>,
+    /// The plain estimator unless the config asks for adaptive averaging.
+    estimator: Box<AdaptiveEstimator<RustFft>>,
     fs: f64,
     frame_len: usize,
     hop: usize,
@@ -130,7 +133,7 @@ impl FrameSink {
         heatmap_bins: Option<usize>,
     ) -> Result<Self, ConfigError> {
         Ok(Self {
-            estimator: new_estimator(config, geometry)?,
+            estimator: AdaptiveEstimator::<RustFft>::new(config.clone(), geometry).map(Box::new)?,
             fs: f64::from(config.sample_rate_hz),
             frame_len: config.frame_len,
             hop: config.hop_len.max(1),
@@ -153,7 +156,9 @@ impl FrameSink {
         let time_s = (start + self.frame_len) as f64 / self.fs;
         self.run.estimates.push(TimedEstimate { time_s, estimate });
         if let Some(b) = self.bins {
-            self.rows.push(self.estimator.delay_series()[..b].iter().map(|v| v.abs()).collect());
+            self.rows.push(
+                self.estimator.output().delay_series()[..b].iter().map(|v| v.abs()).collect(),
+            );
         }
     }
 
