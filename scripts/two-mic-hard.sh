@@ -68,6 +68,16 @@ step() { # dir condition config -> "median / worst"
         done
     done
     echo
+    echo "What it shows. The long average turns 0.04-0.3 m from mostly wrong into 100 % within 20 mm"
+    echo "(0.15 m: 87 %), and 0.6-0.7 m to 80-87 %, but 0.4-0.5 m and beyond 0.8 m still fail, so the"
+    echo "formal reach only moves from 0.05 to 0.10 m and the 0.5 m target is not met. Measured with"
+    echo "\`propsonar simulate\` + \`estimate\` on 8 s files: each impairment alone (0 dB pink self-noise with"
+    echo "the floor, the soft wall or the mismatch) is >= 88 % within 20 mm at 0.5 m with a 64-frame"
+    echo "average, all together 14 %: the remaining errors are stable wrong peaks (near 0.07, 0.10 and"
+    echo "0.23 m), not noise that more averaging removes. The step cost is one or two frames (0.44 ->"
+    echo "0.48 s worst at snr20 for beam/tracked; channel/tracked was already over 0.5 s). The"
+    echo "multi-frequency CW idea (harmonic phases) was not tried."
+    echo
     echo "Delay-time heatmaps of a 0.3 m hover (recorded props, hard-no-ambient, seed 16), beam/tracked:"
     echo "default \`two-mic-hard-heatmap-default.png\`, adaptive \`two-mic-hard-heatmap-adaptive.png\`."
     echo
