@@ -3,6 +3,7 @@
 
 mod common;
 
+mod adaptive;
 mod array;
 mod backends_agree;
 mod config_errors;
@@ -11,6 +12,7 @@ mod fft_backends;
 mod geometry;
 #[cfg(feature = "toml")]
 mod geometry_file;
+mod golden_bits;
 mod paper_rule;
 mod pipeline_reference;
 mod robustness;
