@@ -284,6 +284,17 @@ def connect(url: str, timeout_s: float):
     raise RuntimeError(f"no heartbeat on {url} in {timeout_s} s ({last})")
 
 
+def stop_all(procs, flavour: str, work: Path):
+    """SIGINT to every process started (newest first), killed after 3 s; PX4 also shut down."""
+    for p in reversed(procs):
+        p.signal(signal.SIGINT)
+        if p.wait(3) is None:
+            p.kill()
+    if flavour == "px4":
+        subprocess.run([px4_build(work) / "bin/px4-shutdown"], cwd=work, timeout=10,
+                       capture_output=True)
+
+
 def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     work = out / "work"
@@ -373,13 +384,7 @@ def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
             summary["metrics"] = json.loads((out / "metrics.json").read_text())
         return summary
     finally:
-        for p in reversed(procs):
-            p.signal(signal.SIGINT)
-            if p.wait(3) is None:
-                p.kill()
-        if flavour == "px4":
-            subprocess.run([px4_build(work) / "bin/px4-shutdown"], cwd=work, timeout=10,
-                           capture_output=True)
+        stop_all(procs, flavour, work)
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
         notes.close()
 

@@ -16,8 +16,6 @@ Usage: step_fit.py [--flavours ardupilot,px4] [--out DIR] [--record]
 import argparse
 import json
 import math
-import signal
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -209,13 +207,7 @@ def run_flavour(flavour: str, out: Path) -> dict:
                    comments="", fmt="%.4f")
         return result
     finally:
-        for p in reversed(procs):
-            p.signal(signal.SIGINT)
-            if p.wait(3) is None:
-                p.kill()
-        if flavour == "px4":
-            subprocess.run([fly.px4_build(work) / "bin/px4-shutdown"], cwd=work, timeout=10,
-                           capture_output=True)
+        fly.stop_all(procs, flavour, work)
 
 
 def plot(out: Path, results):

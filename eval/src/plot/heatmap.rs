@@ -91,14 +91,20 @@ pub fn draw_heatmap(
         .map_err(|e| err(&e))?
         .label("estimates")
         .legend(|(x, y)| Circle::new((x + 10, y), 3, WHITE.filled()));
+    dark_legend(&mut chart).map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))
+}
+
+/// The legend box of the dark (viridis) plots: translucent black, white text, upper right.
+pub(crate) fn dark_legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     chart
         .configure_series_labels()
         .background_style(BLACK.mix(0.6))
         .label_font((FONT_FAMILY, 15, &WHITE))
         .position(SeriesLabelPosition::UpperRight)
         .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))
 }
 
 /// A chart with f64 axes both ways.

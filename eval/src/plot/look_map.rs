@@ -7,8 +7,8 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::colormap::viridis;
-use super::font::{ensure_font, FONT_FAMILY};
-use super::heatmap::lag_chart;
+use super::font::ensure_font;
+use super::heatmap::{dark_legend, lag_chart};
 use super::PlotError;
 
 /// |delay series| per look azimuth.
@@ -94,12 +94,6 @@ pub fn draw_look_map(
             .label(m.label.as_str())
             .legend(move |(x, y)| Cross::new((x + 10, y), 6, color.stroke_width(3)));
     }
-    chart
-        .configure_series_labels()
-        .background_style(BLACK.mix(0.6))
-        .label_font((FONT_FAMILY, 15, &WHITE))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(|e| err(&e))?;
+    dark_legend(&mut chart).map_err(|e| err(&e))?;
     root.present().map_err(|e| err(&e))
 }
