@@ -108,7 +108,10 @@ pub async fn start(config: LinkConfig, router: RouterHandle) -> io::Result<JoinH
             };
             let runtime = router.datagram_runtime();
             let socket = udp_socket(any, &runtime).map_err(|e| with_context(e, "cannot bind"))?;
-            runtime.spawn(udp::run_client(Arc::new(socket), remote, options, router))
+            match udp::attach_client(Arc::new(socket), remote, options, router).await {
+                Some(client) => runtime.spawn(client),
+                None => tokio::spawn(async {}), // the router has stopped: nothing to run
+            }
         }
         LinkSpec::TcpServer { bind } => {
             let listener =

@@ -201,18 +201,31 @@ fn evictable(peers: &HashMap<SocketAddr, Peer>, now: Instant) -> Option<SocketAd
         .map(|(addr, _)| *addr)
 }
 
-/// Runs the client on a bound socket until the router stops.
-pub async fn run_client(
+/// Attaches the client to the router (before its task runs, so that nothing routed to it after
+/// `link::start` returns is lost to a task that has not been scheduled yet) and returns the task
+/// that runs it on its bound socket until the router stops; None if the router has stopped.
+pub async fn attach_client(
     socket: Arc<UdpSocket>,
     remote: SocketAddr,
     options: LinkOptions,
     router: RouterHandle,
-) {
-    let (tx, mut outbound) = mpsc::channel(LINK_QUEUE_LEN);
+) -> Option<impl std::future::Future<Output = ()> + Send + 'static> {
+    let (tx, outbound) = mpsc::channel(LINK_QUEUE_LEN);
     let name = options.name.clone();
     let queue = Box::new(LinkSink::Frames(tx));
     let sink = LinkSink::Datagram { socket: socket.clone(), peer: remote, queue };
-    let Ok(input) = router.attach(options, sink).await else { return };
+    let input = router.attach(options, sink).await.ok()?;
+    Some(run_client(socket, remote, name, input, outbound))
+}
+
+/// Runs an attached client until the router stops.
+async fn run_client(
+    socket: Arc<UdpSocket>,
+    remote: SocketAddr,
+    name: String,
+    input: LinkInput,
+    mut outbound: mpsc::Receiver<Arc<[u8]>>,
+) {
     let mut batch = DatagramBatch::new();
     loop {
         tokio::select! {
