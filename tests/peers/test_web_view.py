@@ -55,7 +55,13 @@ def test_the_page_of_listen_shows_the_piped_recordings_distance(propsonar_bin, t
     sensor = ListeningSensor(propsonar_bin, wav, port)
     try:
         sensor.wait_for_time(2.9)
-        dom = chromium(f"http://127.0.0.1:{port}/", "--dump-dom")
+        # Every estimate is out; a load whose virtual-time budget ran out before the websocket's
+        # snapshot arrived (a loaded machine) still shows the initial "--": load it again.
+        dom = dump_until(
+            f"http://127.0.0.1:{port}/",
+            lambda d: shown(d, "distance") not in (None, "--"),
+            timeout_s=30.0,
+        )
     finally:
         code = sensor.close()
     assert shown(dom, "status") == "live", dom[-3000:]
