@@ -16,7 +16,6 @@ use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
-use tokio::net::UdpSocket;
 use tokio::sync::{mpsc, oneshot, watch, Notify};
 use tokio::task::JoinHandle;
 use tokio::time::Instant;
@@ -76,7 +75,7 @@ pub enum LinkSink {
     /// A UDP peer: frames are sent right away from `socket` to `peer` by whichever task routes
     /// them; only when the socket would block (or frames already wait) do they go to `queue`,
     /// which the link task sends once the socket is writable.
-    Datagram { socket: Arc<UdpSocket>, peer: SocketAddr, queue: Box<LinkSink> },
+    Datagram { socket: Arc<crate::link::DatagramSocket>, peer: SocketAddr, queue: Box<LinkSink> },
 }
 
 impl LinkSink {

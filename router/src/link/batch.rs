@@ -9,15 +9,14 @@
 //! kernel reports its running count on each datagram, this keeps the last one seen).
 //!
 //! A short batch (fewer than [`BATCH`] datagrams) means the socket is drained: [`receive`] tells
-//! tokio so at once (as WouldBlock, which clears the socket's readiness) instead of spending one
+//! the runtime so at once (it clears the socket's readiness) instead of spending one
 //! more, empty, system call per wake-up to learn it. A datagram arriving after the receive sets
 //! the readiness again (tokio's readiness ticks keep the clear from hiding it). Linux only: the
 //! one-datagram receive elsewhere says nothing about what is left.
 
 use std::net::SocketAddr;
 
-use tokio::io::Interest;
-use tokio::net::UdpSocket;
+use tokio::io::unix::AsyncFdReadyGuard;
 
 use crate::DatagramNotes;
 
@@ -86,10 +85,10 @@ impl DatagramBatch {
         }
     }
 
-    /// Takes what the socket has queued without waiting (WouldBlock when nothing is); returns how
-    /// many datagrams. Call from `UdpSocket::try_io` so tokio learns when the socket is drained.
+    /// Takes what the (non-blocking) socket has queued without waiting (WouldBlock when nothing
+    /// is); returns how many datagrams. [`receive`] tells the runtime when the socket is drained.
     #[cfg(target_os = "linux")]
-    pub fn recv(&mut self, socket: &UdpSocket) -> std::io::Result<usize> {
+    pub fn recv(&mut self, socket: &std::net::UdpSocket) -> std::io::Result<usize> {
         use nix::sys::socket::{recvmmsg, ControlMessageOwned, MsgFlags};
         use std::io::IoSliceMut;
         use std::os::fd::AsRawFd;
@@ -137,8 +136,8 @@ impl DatagramBatch {
 
     /// One datagram per call where recvmmsg is not available.
     #[cfg(not(target_os = "linux"))]
-    pub fn recv(&mut self, socket: &UdpSocket) -> std::io::Result<usize> {
-        let (n, from) = socket.try_recv_from(&mut self.buffers[0])?;
+    pub fn recv(&mut self, socket: &std::net::UdpSocket) -> std::io::Result<usize> {
+        let (n, from) = socket.recv_from(&mut self.buffers[0])?;
         self.lens[0] = n;
         self.notes[0] = DatagramNotes::default();
         self.from[0] = Some(from);
@@ -159,41 +158,42 @@ impl DatagramBatch {
     }
 }
 
-/// Receives the next batch from `socket` without waiting: `Ok(true)` if the batch drained the
-/// socket (its readiness is cleared: await `readable` before the next call), `Ok(false)` if more
-/// may be queued; WouldBlock (nothing received) or another error otherwise. After an error the
-/// batch is empty.
-pub fn receive(socket: &UdpSocket, batch: &mut DatagramBatch) -> std::io::Result<bool> {
+/// Receives the next batch from the socket `ready` was given for, without waiting: `Ok(true)` if
+/// the batch drained the socket (its readiness is cleared: await `readable` again before the next
+/// call), `Ok(false)` if more may be queued; WouldBlock (nothing received, readiness cleared) or
+/// another error otherwise. After an error the batch is empty.
+pub fn receive(
+    ready: &mut AsyncFdReadyGuard<'_, std::net::UdpSocket>,
+    batch: &mut DatagramBatch,
+) -> std::io::Result<bool> {
     batch.count = 0;
-    let mut drained = false;
-    let received = socket.try_io(Interest::READABLE, || {
-        batch.recv(socket)?;
-        drained = batch.drained();
-        if drained {
-            return Err(std::io::ErrorKind::WouldBlock.into());
+    match batch.recv(ready.get_inner()) {
+        Ok(_) if batch.drained() => {
+            ready.clear_ready();
+            Ok(true)
         }
-        Ok(())
-    });
-    match received {
-        Err(e) if e.kind() == std::io::ErrorKind::WouldBlock && drained => Ok(true),
+        Ok(_) => Ok(false),
         Err(e) => {
+            if e.kind() == std::io::ErrorKind::WouldBlock {
+                ready.clear_ready();
+            }
             batch.count = 0;
             Err(e)
         }
-        Ok(()) => Ok(false),
     }
 }
 
 #[cfg(all(test, target_os = "linux"))]
 mod tests {
     use super::*;
+    use crate::link::DatagramSocket;
 
     /// Receives everything queued on `socket` now: (datagrams, kernel drops, truncated ones).
-    async fn drain(socket: &UdpSocket, batch: &mut DatagramBatch) -> (u64, u64, u64) {
+    async fn drain(socket: &DatagramSocket, batch: &mut DatagramBatch) -> (u64, u64, u64) {
         let (mut datagrams, mut drops, mut truncated) = (0, 0, 0);
         loop {
-            socket.readable().await.expect("readable");
-            let drained = receive(socket, batch).expect("a receive");
+            let mut ready = socket.readable().await.expect("readable");
+            let drained = receive(&mut ready, batch).expect("a receive");
             for (_, _, notes) in batch.datagrams() {
                 datagrams += 1;
                 drops += notes.kernel_drops;
@@ -205,13 +205,12 @@ mod tests {
         }
     }
 
-    fn receiver(receive_buffer: usize) -> UdpSocket {
+    fn receiver(receive_buffer: usize) -> DatagramSocket {
         let socket = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind");
         nix::sys::socket::setsockopt(&socket, nix::sys::socket::sockopt::RcvBuf, &receive_buffer)
             .expect("SO_RCVBUF");
         enable_drop_counts(&socket).expect("SO_RXQ_OVFL");
-        socket.set_nonblocking(true).expect("nonblocking");
-        UdpSocket::from_std(socket).expect("a tokio socket")
+        DatagramSocket::new(socket).expect("a registered socket")
     }
 
     #[tokio::test]
@@ -251,8 +250,8 @@ mod tests {
         sender.send_to(&vec![1u8; DATAGRAM_LEN + 1], to).expect("send");
         sender.send_to(&vec![2u8; DATAGRAM_LEN], to).expect("send");
         let mut batch = DatagramBatch::new();
-        socket.readable().await.expect("readable");
-        receive(&socket, &mut batch).expect("a receive");
+        let mut ready = socket.readable().await.expect("readable");
+        receive(&mut ready, &mut batch).expect("a receive");
         let seen: Vec<(usize, u8, bool, u64)> = batch
             .datagrams()
             .map(|(bytes, _, notes)| (bytes.len(), bytes[0], notes.truncated, notes.kernel_drops))

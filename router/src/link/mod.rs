@@ -3,6 +3,7 @@
 
 mod backoff;
 mod batch;
+mod datagram_socket;
 mod serial;
 mod spec;
 mod stream;
@@ -16,7 +17,7 @@ use std::net::{Ipv4Addr, Ipv6Addr, SocketAddr};
 use std::sync::Arc;
 use std::time::Duration;
 
-use tokio::net::{TcpListener, UdpSocket};
+use tokio::net::TcpListener;
 use tokio::task::JoinHandle;
 
 pub use backoff::Backoff;
@@ -26,6 +27,7 @@ pub use udp::MAX_UDP_PEERS;
 use crate::signing::LinkSigning;
 use crate::trust::LinkTrust;
 use crate::{Filter, LinkOptions, RouterHandle};
+pub use datagram_socket::DatagramSocket;
 
 /// A UDP server forgets a peer not heard for this long (several missed 1 Hz heartbeats).
 pub const DEFAULT_PEER_TIMEOUT: Duration = Duration::from_secs(10);
@@ -74,13 +76,12 @@ impl LinkConfig {
 
 /// A UDP socket bound to `bind`, registered with `runtime` (the router's UDP thread, see
 /// [`crate::datagram_thread`]), with the kernel's drop counts on (SO_RXQ_OVFL, Linux).
-fn udp_socket(bind: SocketAddr, runtime: &tokio::runtime::Handle) -> io::Result<UdpSocket> {
+fn udp_socket(bind: SocketAddr, runtime: &tokio::runtime::Handle) -> io::Result<DatagramSocket> {
     // A UDP bind does not block: no need to hand it to a blocking thread.
     let socket = std::net::UdpSocket::bind(bind)?;
-    socket.set_nonblocking(true)?;
     batch::enable_drop_counts(&socket)?;
     let _entered = runtime.enter();
-    UdpSocket::from_std(socket)
+    DatagramSocket::new(socket)
 }
 
 /// Opens what must exist at start (server sockets: a port in use is an error now, not later) and

@@ -19,11 +19,12 @@ use std::time::Duration;
 
 use std::io::ErrorKind;
 
-use tokio::net::UdpSocket;
+use tokio::io::unix::AsyncFdReadyGuard;
 use tokio::sync::mpsc;
 use tokio::time::Instant;
 
 use super::batch::{self, DatagramBatch};
+use super::DatagramSocket;
 use crate::{
     LinkId, LinkInput, LinkOptions, LinkSink, Outbound, RouterClosed, RouterHandle, LINK_QUEUE_LEN,
 };
@@ -50,7 +51,7 @@ const BATCHES_PER_WAKE: usize = 4;
 
 /// The server's peer table and what it needs to admit a new peer.
 struct Server {
-    socket: Arc<UdpSocket>,
+    socket: Arc<DatagramSocket>,
     options: LinkOptions,
     router: RouterHandle,
     /// The shared output queue (frames that would have blocked the socket).
@@ -117,7 +118,7 @@ impl Server {
 
 /// Runs the server on a bound socket until the router stops.
 pub async fn run_server(
-    socket: Arc<UdpSocket>,
+    socket: Arc<DatagramSocket>,
     options: LinkOptions,
     peer_timeout: Duration,
     router: RouterHandle,
@@ -137,11 +138,9 @@ pub async fn run_server(
     loop {
         tokio::select! {
             ready = socket.readable() => {
-                if ready.is_err() {
-                    return;
-                }
+                let Ok(mut ready) = ready else { return };
                 for _ in 0..BATCHES_PER_WAKE {
-                    let Some(drained) = receive_batch(&socket, &mut batch, &server.options.name)
+                    let Some(drained) = receive_batch(&mut ready, &mut batch, &server.options.name)
                     else {
                         break;
                     };
@@ -156,7 +155,7 @@ pub async fn run_server(
             Some(out) = outbound.recv() => {
                 out.done();
                 if let Some(peer) = server.addresses.get(&out.link) {
-                    if let Err(e) = socket.send_to(&out.frame, peer).await {
+                    if let Err(e) = socket.send_to(&out.frame, *peer).await {
                         tracing::debug!(link = %server.options.name, %peer, "udp send failed: {e}");
                     }
                 }
@@ -181,8 +180,12 @@ pub async fn run_server(
 /// One receive into `batch`: `Some(drained)`, or `None` if there was nothing to read or an error
 /// (logged, not fatal: ICMP errors from earlier sends, such as a refused send while nobody
 /// listened yet, surface here).
-fn receive_batch(socket: &UdpSocket, batch: &mut DatagramBatch, link: &str) -> Option<bool> {
-    match batch::receive(socket, batch) {
+fn receive_batch(
+    ready: &mut AsyncFdReadyGuard<'_, std::net::UdpSocket>,
+    batch: &mut DatagramBatch,
+    link: &str,
+) -> Option<bool> {
+    match batch::receive(ready, batch) {
         Ok(drained) => Some(drained),
         Err(e) if e.kind() == ErrorKind::WouldBlock => None,
         Err(e) => {
@@ -205,7 +208,7 @@ fn evictable(peers: &HashMap<SocketAddr, Peer>, now: Instant) -> Option<SocketAd
 /// `link::start` returns is lost to a task that has not been scheduled yet) and returns the task
 /// that runs it on its bound socket until the router stops; None if the router has stopped.
 pub async fn attach_client(
-    socket: Arc<UdpSocket>,
+    socket: Arc<DatagramSocket>,
     remote: SocketAddr,
     options: LinkOptions,
     router: RouterHandle,
@@ -220,7 +223,7 @@ pub async fn attach_client(
 
 /// Runs an attached client until the router stops.
 async fn run_client(
-    socket: Arc<UdpSocket>,
+    socket: Arc<DatagramSocket>,
     remote: SocketAddr,
     name: String,
     input: LinkInput,
@@ -230,11 +233,9 @@ async fn run_client(
     loop {
         tokio::select! {
             ready = socket.readable() => {
-                if ready.is_err() {
-                    return;
-                }
+                let Ok(mut ready) = ready else { return };
                 for _ in 0..BATCHES_PER_WAKE {
-                    let Some(drained) = receive_batch(&socket, &mut batch, &name) else { break };
+                    let Some(drained) = receive_batch(&mut ready, &mut batch, &name) else { break };
                     let now = Instant::now();
                     for (datagram, _, notes) in batch.datagrams() {
                         if input.route_datagram(now, datagram, notes).is_err() {
