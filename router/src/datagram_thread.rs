@@ -1,9 +1,10 @@
 //! The router's UDP thread: one OS thread running a current-thread tokio runtime that every UDP
-//! link of the router runs on (when the router itself runs on a multi-thread runtime). A datagram
-//! is received (recvmmsg), routed under the service's lock and sent out of the destination's
-//! socket on this one thread: the socket's readiness wakes it and nothing else does, so routing
-//! a frame costs no wake-up of another task or thread (mavlink-router's single epoll loop, in
-//! tokio). Streams, serial ports, timers and the router task stay on the caller's runtime.
+//! link's task runs on (when the router itself runs on a multi-thread runtime): the frames that
+//! had to wait for room in a socket's send buffer, and peer bookkeeping. Each link receives on a
+//! thread of its own (`link::udp_receiver`): a datagram is received (recvmmsg, blocking), routed
+//! under the service's lock and sent out of the destination's socket on that thread, so routing
+//! a frame costs no wake-up of another task or thread and no readiness system call. Streams,
+//! serial ports, timers and the router task stay on the caller's runtime.
 //!
 //! On a current-thread runtime (the tests' paused clock) there is no such thread: the links run
 //! on the caller's runtime, which is one thread already.

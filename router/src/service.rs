@@ -240,6 +240,17 @@ impl RouterHandle {
         self.datagram.clone().unwrap_or_else(tokio::runtime::Handle::current)
     }
 
+    /// Whether the router has its UDP thread (a multi-thread runtime), so that UDP links may also
+    /// receive on threads of their own.
+    pub fn has_datagram_thread(&self) -> bool {
+        self.datagram.is_some()
+    }
+
+    /// Whether the router has stopped (nothing sent to it will be taken any more).
+    pub fn is_closed(&self) -> bool {
+        self.control.is_closed()
+    }
+
     /// Adds a routing link whose frames go to `sink`; its received bytes go into the returned
     /// input, a queue of its own.
     pub async fn attach(

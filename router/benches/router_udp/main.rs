@@ -39,6 +39,11 @@ const UDP_THREAD: &str = propsonar_router::datagram_thread::THREAD_NAME;
 #[global_allocator]
 static ALLOCATOR: alloc_count::Counting = alloc_count::Counting;
 
+/// Rounds of the plan by default, and the environment variable that sets another count.
+const DEFAULT_ROUNDS: usize = 3;
+const MAX_ROUNDS: usize = 50;
+const ROUNDS_VAR: &str = "ROUTER_BENCH_ROUNDS";
+
 /// How long a router may take to start forwarding.
 const STARTUP_PATIENCE: Duration = Duration::from_secs(5);
 
@@ -137,41 +142,105 @@ fn percentile_us(sorted_ns: &[u64], p: f64) -> f64 {
     sorted_ns[rank] as f64 / 1e3
 }
 
-fn print_row(row: &Row) {
+/// What one run shows, as the table prints it.
+#[derive(Debug, Clone, Copy)]
+struct Figures {
+    offered: f64,
+    delivered: f64,
+    rate: f64,
+    loss_percent: f64,
+    p50_us: f64,
+    p99_us: f64,
+    cpu_s: f64,
+    share_percent: f64,
+    per_cpu_s: f64,
+    allocations_per_frame: f64,
+}
+
+fn figures(row: &Row) -> Figures {
     let mut sorted = row.received.latencies_ns.clone();
     sorted.sort_unstable();
-    let got = row.received.frames;
-    let rate = f64::from(got) / row.received.first_to_last.as_secs_f64().max(1e-9);
-    let loss = 100.0 * (1.0 - f64::from(got) / f64::from(row.offered));
+    let got = f64::from(row.received.frames);
     let cpu_s = row.cpu.as_secs_f64();
+    Figures {
+        offered: f64::from(row.offered),
+        delivered: got,
+        rate: got / row.received.first_to_last.as_secs_f64().max(1e-9),
+        loss_percent: 100.0 * (1.0 - got / f64::from(row.offered)),
+        p50_us: percentile_us(&sorted, 50.0),
+        p99_us: percentile_us(&sorted, 99.0),
+        cpu_s,
+        // The run's CPU time over the time frames were offered plus the receiver's idle tail.
+        share_percent: 100.0 * cpu_s / (row.offered_for + IDLE_END).as_secs_f64(),
+        per_cpu_s: if cpu_s > 0.0 { got / cpu_s } else { f64::NAN },
+        allocations_per_frame: match row.allocations {
+            Some(n) if got > 0.0 => n as f64 / got,
+            _ => f64::NAN,
+        },
+    }
+}
+
+/// The median of `values` (NaN if empty; NaNs sort last).
+fn median(mut values: Vec<f64>) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    values.sort_by(f64::total_cmp);
+    let mid = values.len() / 2;
+    if values.len() % 2 == 1 {
+        values[mid]
+    } else {
+        (values[mid - 1] + values[mid]) / 2.0
+    }
+}
+
+/// Each figure's median over the rounds (each column on its own).
+fn median_figures(runs: &[Figures]) -> Figures {
+    let of = |f: fn(&Figures) -> f64| median(runs.iter().map(f).collect());
+    Figures {
+        offered: of(|r| r.offered),
+        delivered: of(|r| r.delivered),
+        rate: of(|r| r.rate),
+        loss_percent: of(|r| r.loss_percent),
+        p50_us: of(|r| r.p50_us),
+        p99_us: of(|r| r.p99_us),
+        cpu_s: of(|r| r.cpu_s),
+        share_percent: of(|r| r.share_percent),
+        per_cpu_s: of(|r| r.per_cpu_s),
+        allocations_per_frame: of(|r| r.allocations_per_frame),
+    }
+}
+
+fn print_figures(router: &str, load: &str, f: &Figures) {
     let per_cpu_s =
-        if cpu_s > 0.0 { format!("{:.0}k", f64::from(got) / cpu_s / 1e3) } else { "-".into() };
-    // The run's CPU time over the time frames were offered plus the receiver's idle tail.
-    let share = 100.0 * cpu_s / (row.offered_for + IDLE_END).as_secs_f64();
-    let per_frame = row
-        .allocations
-        .filter(|_| got > 0)
-        .map_or("-".into(), |n| format!("{:.2}", n as f64 / f64::from(got)));
+        if f.per_cpu_s.is_finite() { format!("{:.0}k", f.per_cpu_s / 1e3) } else { "-".into() };
+    let allocations = if f.allocations_per_frame.is_finite() {
+        format!("{:.2}", f.allocations_per_frame)
+    } else {
+        "-".into()
+    };
     println!(
-        "| {} | {} | {} | {got} | {rate:.0} | {loss:.2} % | {:.0} µs | {:.0} µs | {cpu_s:.3} s | {share:.0} % | {per_cpu_s} | {per_frame} |",
-        row.router,
-        row.load,
-        row.offered,
-        percentile_us(&sorted, 50.0),
-        percentile_us(&sorted, 99.0),
+        "| {router} | {load} | {:.0} | {:.0} | {:.0} | {:.2} % | {:.0} µs | {:.0} µs | {:.3} s | {:.0} % | {per_cpu_s} | {allocations} |",
+        f.offered, f.delivered, f.rate, f.loss_percent, f.p50_us, f.p99_us, f.cpu_s, f.share_percent,
     );
 }
 
-fn main() {
-    // `cargo bench` passes --bench; `cargo test --benches` passes nothing we need: run only for bench.
-    if !std::env::args().any(|a| a == "--bench") {
-        return;
+/// Rounds of the whole plan (each router once per round, alternating), from the environment.
+fn rounds() -> usize {
+    match std::env::var(ROUNDS_VAR) {
+        Err(_) => DEFAULT_ROUNDS,
+        Ok(text) => match text.parse::<usize>() {
+            Ok(n) if (1..=MAX_ROUNDS).contains(&n) => n,
+            _ => {
+                eprintln!("{ROUNDS_VAR}={text}: want a whole number of rounds, 1 to {MAX_ROUNDS}");
+                std::process::exit(2);
+            }
+        },
     }
-    let repo_root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let epoch = Instant::now();
-    let mut rows = Vec::new();
-    let mut notes = Vec::new();
+}
 
+/// One round of propsonar's router, in this process, on its own runtime.
+fn measure_propsonar(epoch: Instant, rows: &mut Vec<Row>, notes: &mut Vec<String>) {
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(WORKER_THREADS)
         .thread_name(ROUTER_THREAD)
@@ -191,38 +260,101 @@ fn main() {
         }),
         allocations: Box::new(|| Some(alloc_count::router_allocations())),
     };
-    if let Err(e) = measure(&propsonar, epoch, &mut rows) {
+    if let Err(e) = measure(&propsonar, epoch, rows) {
         notes.push(e);
     }
     runtime.block_on(router.shutdown());
-    drop(runtime);
+}
 
-    match peer::routerd_path(&repo_root) {
-        Ok(binary) => {
-            let (a, b) = (free_port(), free_port());
-            let config = repo_root.join("target/router-bench-mavlink-router.conf");
-            let routerd = peer::Routerd::start(&binary, &config, a, b);
-            let pid = routerd.pid();
-            let reference = UnderTest {
-                name: "mavlink-router",
-                into: a,
-                out: b,
-                cpu: Box::new(move || cpu::threads_cpu(pid, |_| true)),
-                allocations: Box::new(|| None),
-            };
-            if let Err(e) = measure(&reference, epoch, &mut rows) {
-                notes.push(e);
-            }
+/// One round of mavlink-routerd as a child process.
+fn measure_routerd(
+    binary: &Path,
+    repo_root: &Path,
+    epoch: Instant,
+    rows: &mut Vec<Row>,
+    notes: &mut Vec<String>,
+) {
+    let (a, b) = (free_port(), free_port());
+    let config = repo_root.join("target/router-bench-mavlink-router.conf");
+    let routerd = peer::Routerd::start(binary, &config, a, b);
+    let pid = routerd.pid();
+    let reference = UnderTest {
+        name: "mavlink-router",
+        into: a,
+        out: b,
+        cpu: Box::new(move || cpu::threads_cpu(pid, |_| true)),
+        allocations: Box::new(|| None),
+    };
+    if let Err(e) = measure(&reference, epoch, rows) {
+        notes.push(e);
+    }
+}
+
+fn main() {
+    // `cargo bench` passes --bench; `cargo test --benches` passes nothing we need: run only for bench.
+    if !std::env::args().any(|a| a == "--bench") {
+        return;
+    }
+    let repo_root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let epoch = Instant::now();
+    let rounds = rounds();
+    let mut rows = Vec::new();
+    let mut notes = Vec::new();
+    let routerd = peer::routerd_path(&repo_root);
+    if let Err(skipped) = &routerd {
+        notes.push(skipped.clone());
+    }
+    for _ in 0..rounds {
+        measure_propsonar(epoch, &mut rows, &mut notes);
+        if let Ok(binary) = &routerd {
+            measure_routerd(binary, &repo_root, epoch, &mut rows, &mut notes);
         }
-        Err(skipped) => notes.push(skipped),
     }
 
+    // The loads in plan order, then each router's rounds of each load.
+    let mut loads: Vec<&str> = Vec::new();
+    for row in &rows {
+        if !loads.contains(&row.load.as_str()) {
+            loads.push(&row.load);
+        }
+    }
+    let runs_of = |router: &str, load: &str| -> Vec<Figures> {
+        rows.iter().filter(|r| r.router == router && r.load == load).map(figures).collect()
+    };
+    println!("Medians over {rounds} rounds (each figure's own median; the routers alternate):\n");
     println!(
         "| router | load | offered | delivered | frames/s delivered | loss | p50 latency | p99 latency | router CPU | CPU share | frames per CPU-s | allocations per frame |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for row in &rows {
-        print_row(row);
+    for router in ["propsonar", "mavlink-router"] {
+        for load in &loads {
+            let runs = runs_of(router, load);
+            if !runs.is_empty() {
+                print_figures(router, load, &median_figures(&runs));
+            }
+        }
+    }
+    if routerd.is_ok() {
+        println!("\npropsonar over mavlink-router, round by round (frames per CPU-s: higher is better; p99: lower is better):\n");
+        println!(
+            "| load | frames per CPU-s ratio per round | median | p99 ratio per round | median |"
+        );
+        println!("|---|---|---|---|---|");
+        for load in &loads {
+            let (ours, theirs) = (runs_of("propsonar", load), runs_of("mavlink-router", load));
+            let pairs = ours.iter().zip(&theirs);
+            let speed: Vec<f64> = pairs.clone().map(|(o, t)| o.per_cpu_s / t.per_cpu_s).collect();
+            let p99: Vec<f64> = pairs.map(|(o, t)| o.p99_us / t.p99_us).collect();
+            let list =
+                |v: &[f64]| v.iter().map(|x| format!("{x:.2}")).collect::<Vec<_>>().join(", ");
+            println!(
+                "| {load} | {} | {:.2}x | {} | {:.2}x |",
+                list(&speed),
+                median(speed.clone()),
+                list(&p99),
+                median(p99.clone())
+            );
+        }
     }
     for note in notes {
         println!("\nNote: {note}");

@@ -89,6 +89,22 @@ impl DatagramBatch {
     /// is); returns how many datagrams. [`receive`] tells the runtime when the socket is drained.
     #[cfg(target_os = "linux")]
     pub fn recv(&mut self, socket: &std::net::UdpSocket) -> std::io::Result<usize> {
+        self.recv_with(socket, nix::sys::socket::MsgFlags::MSG_DONTWAIT)
+    }
+
+    /// Waits for the first datagram (up to the socket's receive timeout: WouldBlock then), then
+    /// takes what else is queued without waiting; returns how many datagrams.
+    #[cfg(target_os = "linux")]
+    pub fn recv_waiting(&mut self, socket: &std::net::UdpSocket) -> std::io::Result<usize> {
+        self.recv_with(socket, nix::sys::socket::MsgFlags::MSG_WAITFORONE)
+    }
+
+    #[cfg(target_os = "linux")]
+    fn recv_with(
+        &mut self,
+        socket: &std::net::UdpSocket,
+        flags: nix::sys::socket::MsgFlags,
+    ) -> std::io::Result<usize> {
         use nix::sys::socket::{recvmmsg, ControlMessageOwned, MsgFlags};
         use std::io::IoSliceMut;
         use std::os::fd::AsRawFd;
@@ -97,7 +113,6 @@ impl DatagramBatch {
         let (notes, kernel_drops) = (&mut self.notes, &mut self.kernel_drops);
         let count = HEADERS.with_borrow_mut(|headers| {
             let mut slices = buffers.each_mut().map(|b| [IoSliceMut::new(&mut b[..])]);
-            let flags = MsgFlags::MSG_DONTWAIT;
             let received = recvmmsg(socket.as_raw_fd(), headers, slices.iter_mut(), flags, None)
                 .map_err(std::io::Error::from)?;
             let (mut count, mut control_cut) = (0, false);

@@ -15,32 +15,75 @@ use std::net::SocketAddr;
 use tokio::io::unix::{AsyncFd, AsyncFdReadyGuard};
 use tokio::io::Interest;
 
-/// A non-blocking UDP socket, registered for readability with the runtime it was made on.
+/// A UDP socket whose sends never wait unless asked to; received either through the runtime
+/// (registered for readability) or by a thread of its own that blocks in the receive
+/// ([`crate::link::udp_receiver`], Linux).
 #[derive(Debug)]
 pub struct DatagramSocket {
-    fd: AsyncFd<std::net::UdpSocket>,
+    reader: Reader,
+}
+
+#[derive(Debug)]
+enum Reader {
+    /// Non-blocking, registered for readability with the runtime it was made on.
+    Registered(AsyncFd<std::net::UdpSocket>),
+    /// Blocking receives (with a timeout) on a thread of their own; sends pass MSG_DONTWAIT.
+    #[cfg(target_os = "linux")]
+    Blocking(std::net::UdpSocket),
 }
 
 impl DatagramSocket {
-    /// Takes a non-blocking socket; call within the runtime that will drive it.
+    /// Takes a socket to be received from through the runtime; call within that runtime.
     pub fn new(socket: std::net::UdpSocket) -> io::Result<Self> {
         socket.set_nonblocking(true)?;
-        Ok(DatagramSocket { fd: register(socket, Interest::READABLE)? })
+        Ok(DatagramSocket { reader: Reader::Registered(register(socket, Interest::READABLE)?) })
     }
 
-    /// The socket itself (non-blocking), for receives and sends that must not wait.
+    /// Takes a socket a thread will receive from, blocking for at most `receive_timeout` per
+    /// receive (so that it can look at the time and whether to stop).
+    #[cfg(target_os = "linux")]
+    pub fn blocking(
+        socket: std::net::UdpSocket,
+        receive_timeout: std::time::Duration,
+    ) -> io::Result<Self> {
+        socket.set_nonblocking(false)?;
+        socket.set_read_timeout(Some(receive_timeout))?;
+        Ok(DatagramSocket { reader: Reader::Blocking(socket) })
+    }
+
+    /// The socket itself: receives from it must not wait unless it is [`DatagramSocket::blocking`].
     pub fn socket(&self) -> &std::net::UdpSocket {
-        self.fd.get_ref()
+        match &self.reader {
+            Reader::Registered(fd) => fd.get_ref(),
+            #[cfg(target_os = "linux")]
+            Reader::Blocking(socket) => socket,
+        }
+    }
+
+    /// Whether a thread of its own receives from it ([`DatagramSocket::blocking`]).
+    pub fn receives_on_thread(&self) -> bool {
+        match &self.reader {
+            Reader::Registered(_) => false,
+            #[cfg(target_os = "linux")]
+            Reader::Blocking(_) => true,
+        }
     }
 
     /// Waits until the socket may be readable; the guard's `clear_ready` says it was drained.
+    /// An error for a socket a thread receives from.
     pub async fn readable(&self) -> io::Result<AsyncFdReadyGuard<'_, std::net::UdpSocket>> {
-        self.fd.readable().await
+        match &self.reader {
+            Reader::Registered(fd) => fd.readable().await,
+            #[cfg(target_os = "linux")]
+            Reader::Blocking(_) => {
+                Err(io::Error::other("this UDP socket is received from by a thread of its own"))
+            }
+        }
     }
 
     /// Sends without waiting (WouldBlock when the socket's send buffer is full).
     pub fn try_send_to(&self, datagram: &[u8], peer: SocketAddr) -> io::Result<usize> {
-        self.socket().send_to(datagram, peer)
+        send_now(self.socket(), datagram, peer)
     }
 
     /// Sends, waiting for room in the send buffer if there is none now.
@@ -59,7 +102,7 @@ impl DatagramSocket {
         let writer = register(self.socket().try_clone()?, Interest::WRITABLE)?;
         loop {
             let mut ready = writer.writable().await?;
-            match ready.try_io(|socket| socket.get_ref().send_to(datagram, peer)) {
+            match ready.try_io(|socket| send_now(socket.get_ref(), datagram, peer)) {
                 Ok(sent) => return sent,
                 Err(_would_block) => continue,
             }
@@ -70,6 +113,21 @@ impl DatagramSocket {
     pub fn local_addr(&self) -> io::Result<SocketAddr> {
         self.socket().local_addr()
     }
+}
+
+/// One send that does not wait, whatever the socket's blocking mode (MSG_DONTWAIT on Linux; the
+/// sockets are non-blocking elsewhere).
+fn send_now(socket: &std::net::UdpSocket, datagram: &[u8], peer: SocketAddr) -> io::Result<usize> {
+    #[cfg(target_os = "linux")]
+    {
+        use nix::sys::socket::{sendto, MsgFlags, SockaddrStorage};
+        use std::os::fd::AsRawFd;
+        let flags = MsgFlags::MSG_DONTWAIT | MsgFlags::MSG_NOSIGNAL;
+        sendto(socket.as_raw_fd(), datagram, &SockaddrStorage::from(peer), flags)
+            .map_err(io::Error::from)
+    }
+    #[cfg(not(target_os = "linux"))]
+    socket.send_to(datagram, peer)
 }
 
 /// Registers an owned socket with the current runtime for `interest`.

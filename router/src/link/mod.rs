@@ -11,6 +11,8 @@ mod tcp;
 #[cfg(test)]
 mod tests;
 mod udp;
+#[cfg(target_os = "linux")]
+mod udp_receiver;
 
 use std::io;
 use std::net::{Ipv4Addr, Ipv6Addr, SocketAddr};
@@ -74,12 +76,22 @@ impl LinkConfig {
     }
 }
 
-/// A UDP socket bound to `bind`, registered with `runtime` (the router's UDP thread, see
-/// [`crate::datagram_thread`]), with the kernel's drop counts on (SO_RXQ_OVFL, Linux).
-fn udp_socket(bind: SocketAddr, runtime: &tokio::runtime::Handle) -> io::Result<DatagramSocket> {
+/// A UDP socket bound to `bind`, with the kernel's drop counts on (SO_RXQ_OVFL, Linux): received
+/// from by a thread of its own where the router has its UDP thread (Linux; see
+/// [`udp_receiver`]), registered with `runtime` otherwise.
+fn udp_socket(
+    bind: SocketAddr,
+    runtime: &tokio::runtime::Handle,
+    router: &RouterHandle,
+) -> io::Result<DatagramSocket> {
     // A UDP bind does not block: no need to hand it to a blocking thread.
     let socket = std::net::UdpSocket::bind(bind)?;
     batch::enable_drop_counts(&socket)?;
+    #[cfg(target_os = "linux")]
+    if router.has_datagram_thread() {
+        return DatagramSocket::blocking(socket, udp_receiver::RECEIVE_TIMEOUT);
+    }
+    let _ = router;
     let _entered = runtime.enter();
     DatagramSocket::new(socket)
 }
@@ -97,9 +109,17 @@ pub async fn start(config: LinkConfig, router: RouterHandle) -> io::Result<JoinH
         }
         LinkSpec::UdpServer { bind } => {
             let runtime = router.datagram_runtime();
-            let socket = udp_socket(bind, &runtime).map_err(|e| with_context(e, "cannot bind"))?;
+            let socket =
+                udp_socket(bind, &runtime, &router).map_err(|e| with_context(e, "cannot bind"))?;
             let peer_timeout = config.peer_timeout;
-            runtime.spawn(udp::run_server(Arc::new(socket), options, peer_timeout, router))
+            let socket = Arc::new(socket);
+            #[cfg(target_os = "linux")]
+            if socket.receives_on_thread() {
+                let server =
+                    udp::run_server_receiving_on_thread(socket, options, peer_timeout, router);
+                return Ok(runtime.spawn(server));
+            }
+            runtime.spawn(udp::run_server(socket, options, peer_timeout, router))
         }
         LinkSpec::UdpClient { remote } => {
             let any: SocketAddr = if remote.is_ipv4() {
@@ -108,7 +128,8 @@ pub async fn start(config: LinkConfig, router: RouterHandle) -> io::Result<JoinH
                 (Ipv6Addr::UNSPECIFIED, 0).into()
             };
             let runtime = router.datagram_runtime();
-            let socket = udp_socket(any, &runtime).map_err(|e| with_context(e, "cannot bind"))?;
+            let socket =
+                udp_socket(any, &runtime, &router).map_err(|e| with_context(e, "cannot bind"))?;
             match udp::attach_client(Arc::new(socket), remote, options, router).await {
                 Some(client) => runtime.spawn(client),
                 None => tokio::spawn(async {}), // the router has stopped: nothing to run

@@ -6,15 +6,17 @@
 //! queue and its own quota ([`PEER_QUEUE_LEN`]) in the shared output queue, so a crowd of fake or
 //! flooding peers costs the real one nothing.
 //!
-//! Speed: the UDP links run on the router's UDP thread ([`crate::datagram_thread`]); datagrams
-//! are received in batches (both server and client), routed on this task (no hop through the
-//! router task's queues, one clock read per batch) and frames for UDP peers leave from their
-//! socket at once ([`LinkSink::Datagram`]); this task sends only what would have blocked.
+//! Speed: where the router has its UDP thread ([`crate::datagram_thread`]), each link receives on
+//! a thread of its own ([`udp_receiver`], blocking recvmmsg); otherwise on its task. Datagrams
+//! are received in batches (both server and client), routed where they are received (no hop
+//! through the router task's queues, one clock read per batch) and frames for UDP peers leave
+//! from their socket at once ([`LinkSink::Datagram`]); the link's task sends only what would
+//! have blocked.
 
 use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::sync::atomic::AtomicUsize;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use std::io::ErrorKind;
@@ -24,10 +26,15 @@ use tokio::sync::mpsc;
 use tokio::time::Instant;
 
 use super::batch::{self, DatagramBatch};
+#[cfg(target_os = "linux")]
+use super::udp_receiver;
 use super::DatagramSocket;
 use crate::{
-    LinkId, LinkInput, LinkOptions, LinkSink, Outbound, RouterClosed, RouterHandle, LINK_QUEUE_LEN,
+    DatagramNotes, LinkId, LinkInput, LinkOptions, LinkSink, Outbound, RouterClosed, RouterHandle,
+    LINK_QUEUE_LEN,
 };
+#[cfg(target_os = "linux")]
+use std::ops::ControlFlow;
 /// How often idle peers are looked for.
 const EXPIRY_CHECK: Duration = Duration::from_secs(1);
 /// Peers one UDP server routes for at once; a new peer beyond this replaces the one silent
@@ -57,11 +64,39 @@ struct Server {
     /// The shared output queue (frames that would have blocked the socket).
     tx: mpsc::Sender<Outbound>,
     peers: HashMap<SocketAddr, Peer>,
-    addresses: HashMap<LinkId, SocketAddr>,
+    /// Each peer's address by its routing link (the output queue's frames carry the link).
+    addresses: Addresses,
     refused: u64,
 }
 
+/// The server's peers' addresses by routing link, shared with the task that sends its queue.
+type Addresses = Arc<Mutex<HashMap<LinkId, SocketAddr>>>;
+
+/// A peer's address by its routing link (a poisoned lock still holds a usable map).
+fn address_of(addresses: &Addresses, link: LinkId) -> Option<SocketAddr> {
+    addresses.lock().unwrap_or_else(|poisoned| poisoned.into_inner()).get(&link).copied()
+}
+
 impl Server {
+    /// A server with no peer yet, and the receiving end of its output queue.
+    fn new(
+        socket: Arc<DatagramSocket>,
+        options: LinkOptions,
+        router: RouterHandle,
+    ) -> (Server, mpsc::Receiver<Outbound>) {
+        let (tx, outbound) = mpsc::channel(MAX_UDP_PEERS * PEER_QUEUE_LEN);
+        let server = Server {
+            socket,
+            options,
+            router,
+            tx,
+            peers: HashMap::new(),
+            addresses: Addresses::default(),
+            refused: 0,
+        };
+        (server, outbound)
+    }
+
     /// Makes sure `peer` has a routing link (evicting the peer silent longest if the table is
     /// full and one may go); false if the datagram must be dropped.
     async fn admit(&mut self, peer: SocketAddr, now: Instant) -> Result<bool, RouterClosed> {
@@ -87,7 +122,7 @@ impl Server {
         let sink = LinkSink::Datagram { socket: self.socket.clone(), peer, queue: Box::new(queue) };
         let input = self.router.attach(peer_options, sink).await?;
         tracing::info!(link = %self.options.name, %peer, "udp peer joined");
-        self.addresses.insert(input.link(), peer);
+        self.addresses.lock().unwrap_or_else(|p| p.into_inner()).insert(input.link(), peer);
         self.peers.insert(peer, Peer { input, heard: now });
         Ok(true)
     }
@@ -95,7 +130,7 @@ impl Server {
     /// Removes a peer and its routing link.
     async fn forget(&mut self, peer: SocketAddr) {
         if let Some(gone) = self.peers.remove(&peer) {
-            self.addresses.remove(&gone.input.link());
+            self.addresses.lock().unwrap_or_else(|p| p.into_inner()).remove(&gone.input.link());
             self.router.detach(gone.input.link()).await;
         }
     }
@@ -105,14 +140,42 @@ impl Server {
     async fn route(&mut self, batch: &DatagramBatch) -> Result<(), RouterClosed> {
         let now = Instant::now();
         for (datagram, peer, notes) in batch.datagrams() {
-            if !self.admit(peer, now).await? {
-                continue;
+            if !self.route_known(now, peer, datagram, notes)? && self.admit(peer, now).await? {
+                self.route_known(now, peer, datagram, notes)?;
             }
-            let Some(entry) = self.peers.get_mut(&peer) else { continue };
-            entry.heard = now;
-            entry.input.route_datagram(now, datagram, notes)?;
         }
         Ok(())
+    }
+
+    /// Routes a datagram from a peer that has its routing link; false if it has none yet.
+    fn route_known(
+        &mut self,
+        now: Instant,
+        peer: SocketAddr,
+        datagram: &[u8],
+        notes: DatagramNotes,
+    ) -> Result<bool, RouterClosed> {
+        let Some(entry) = self.peers.get_mut(&peer) else { return Ok(false) };
+        entry.heard = now;
+        entry.input.route_datagram(now, datagram, notes)?;
+        Ok(true)
+    }
+
+    /// The peers silent longer than `timeout`.
+    fn idle(&self, now: Instant, timeout: Duration) -> Vec<SocketAddr> {
+        self.peers
+            .iter()
+            .filter(|(_, p)| now.saturating_duration_since(p.heard) > timeout)
+            .map(|(peer, _)| *peer)
+            .collect()
+    }
+
+    /// Forgets the peers silent longer than `timeout`.
+    async fn expire(&mut self, now: Instant, timeout: Duration) {
+        for peer in self.idle(now, timeout) {
+            tracing::info!(link = %self.options.name, %peer, "udp peer expired");
+            self.forget(peer).await;
+        }
     }
 }
 
@@ -123,16 +186,7 @@ pub async fn run_server(
     peer_timeout: Duration,
     router: RouterHandle,
 ) {
-    let (tx, mut outbound) = mpsc::channel(MAX_UDP_PEERS * PEER_QUEUE_LEN);
-    let mut server = Server {
-        socket: socket.clone(),
-        options,
-        router,
-        tx,
-        peers: HashMap::new(),
-        addresses: HashMap::new(),
-        refused: 0,
-    };
+    let (mut server, mut outbound) = Server::new(socket.clone(), options, router);
     let mut batch = DatagramBatch::new();
     let mut expiry = tokio::time::interval(EXPIRY_CHECK);
     loop {
@@ -153,27 +207,91 @@ pub async fn run_server(
                 }
             }
             Some(out) = outbound.recv() => {
-                out.done();
-                if let Some(peer) = server.addresses.get(&out.link) {
-                    if let Err(e) = socket.send_to(&out.frame, *peer).await {
-                        tracing::debug!(link = %server.options.name, %peer, "udp send failed: {e}");
-                    }
-                }
+                send_queued(&socket, &server.addresses, out, &server.options.name).await;
             }
-            _ = expiry.tick() => {
-                let now = Instant::now();
-                let idle: Vec<SocketAddr> = server
-                    .peers
-                    .iter()
-                    .filter(|(_, p)| now.saturating_duration_since(p.heard) > peer_timeout)
-                    .map(|(peer, _)| *peer)
-                    .collect();
-                for peer in idle {
-                    tracing::info!(link = %server.options.name, %peer, "udp peer expired");
-                    server.forget(peer).await;
-                }
+            _ = expiry.tick() => server.expire(Instant::now(), peer_timeout).await,
+        }
+    }
+}
+
+/// Sends one frame of the server's output queue to its peer (if the peer is still known).
+async fn send_queued(socket: &DatagramSocket, addresses: &Addresses, out: Outbound, link: &str) {
+    out.done();
+    if let Some(peer) = address_of(addresses, out.link) {
+        if let Err(e) = socket.send_to(&out.frame, peer).await {
+            tracing::debug!(link, %peer, "udp send failed: {e}");
+        }
+    }
+}
+
+/// The server with a receive thread of its own ([`udp_receiver`]): the thread admits peers and
+/// routes; this task sends the output queue and, dropped, stops the thread.
+#[cfg(target_os = "linux")]
+pub async fn run_server_receiving_on_thread(
+    socket: Arc<DatagramSocket>,
+    options: LinkOptions,
+    peer_timeout: Duration,
+    router: RouterHandle,
+) {
+    let name = options.name.clone();
+    let (server, mut outbound) = Server::new(socket.clone(), options, router);
+    let addresses = server.addresses.clone();
+    let receiving = ServerThread {
+        server,
+        runtime: tokio::runtime::Handle::current(),
+        peer_timeout,
+        next_expiry: Instant::now() + EXPIRY_CHECK,
+    };
+    let _stop = match udp_receiver::spawn(name.clone(), socket.clone(), receiving) {
+        Ok(stop) => stop,
+        Err(e) => {
+            tracing::error!(link = %name, "no udp receive thread ({e}): the link receives nothing");
+            return;
+        }
+    };
+    while let Some(out) = outbound.recv().await {
+        send_queued(&socket, &addresses, out, &name).await;
+    }
+}
+
+/// The server's receive thread's state (the peer table is the thread's alone).
+#[cfg(target_os = "linux")]
+struct ServerThread {
+    server: Server,
+    /// Where admitting and forgetting a peer (a request to the router) is waited for.
+    runtime: tokio::runtime::Handle,
+    peer_timeout: Duration,
+    next_expiry: Instant,
+}
+
+#[cfg(target_os = "linux")]
+impl udp_receiver::Receive for ServerThread {
+    fn datagrams(&mut self, batch: &DatagramBatch, now: Instant) -> ControlFlow<()> {
+        let server = &mut self.server;
+        for (datagram, peer, notes) in batch.datagrams() {
+            let routed = match server.route_known(now, peer, datagram, notes) {
+                Ok(false) => match self.runtime.block_on(server.admit(peer, now)) {
+                    Ok(true) => server.route_known(now, peer, datagram, notes),
+                    other => other,
+                },
+                known => known,
+            };
+            if routed.is_err() {
+                return ControlFlow::Break(());
             }
         }
+        ControlFlow::Continue(())
+    }
+
+    fn tick(&mut self, now: Instant) -> ControlFlow<()> {
+        if now >= self.next_expiry {
+            self.next_expiry = now + EXPIRY_CHECK;
+            self.runtime.block_on(self.server.expire(now, self.peer_timeout));
+        }
+        if self.server.router.is_closed() {
+            return ControlFlow::Break(());
+        }
+        ControlFlow::Continue(())
     }
 }
 
@@ -221,8 +339,62 @@ pub async fn attach_client(
     Some(run_client(socket, remote, name, input, outbound))
 }
 
-/// Runs an attached client until the router stops.
+/// Runs an attached client until the router stops: on a receive thread of its own where the
+/// socket is made for one ([`DatagramSocket::receives_on_thread`]), on this task otherwise.
 async fn run_client(
+    socket: Arc<DatagramSocket>,
+    remote: SocketAddr,
+    name: String,
+    input: LinkInput,
+    outbound: mpsc::Receiver<Arc<[u8]>>,
+) {
+    #[cfg(target_os = "linux")]
+    if socket.receives_on_thread() {
+        let receiving = ClientThread { input, name: name.clone() };
+        let _stop = match udp_receiver::spawn(name.clone(), socket.clone(), receiving) {
+            Ok(stop) => stop,
+            Err(e) => {
+                tracing::error!(link = %name, "no udp receive thread ({e}): the link receives nothing");
+                return;
+            }
+        };
+        let mut outbound = outbound;
+        while let Some(frame) = outbound.recv().await {
+            if let Err(e) = socket.send_to(&frame, remote).await {
+                tracing::debug!(link = %name, %remote, "udp send failed: {e}");
+            }
+        }
+        return;
+    }
+    run_client_on_task(socket, remote, name, input, outbound).await
+}
+
+/// The client's receive thread's state.
+#[cfg(target_os = "linux")]
+struct ClientThread {
+    input: LinkInput,
+    name: String,
+}
+
+#[cfg(target_os = "linux")]
+impl udp_receiver::Receive for ClientThread {
+    fn datagrams(&mut self, batch: &DatagramBatch, now: Instant) -> ControlFlow<()> {
+        for (datagram, _, notes) in batch.datagrams() {
+            if self.input.route_datagram(now, datagram, notes).is_err() {
+                tracing::debug!(link = %self.name, "router stopped: udp receive thread ends");
+                return ControlFlow::Break(());
+            }
+        }
+        ControlFlow::Continue(())
+    }
+
+    fn tick(&mut self, _now: Instant) -> ControlFlow<()> {
+        ControlFlow::Continue(())
+    }
+}
+
+/// Runs an attached client on this task (receives included) until the router stops.
+async fn run_client_on_task(
     socket: Arc<DatagramSocket>,
     remote: SocketAddr,
     name: String,

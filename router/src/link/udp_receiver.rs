@@ -1,0 +1,119 @@
+//! A UDP link's receive thread (Linux, where the router has its UDP thread): it blocks in
+//! `recvmmsg` itself, so a wake-up is one system call for the datagrams and none for readiness.
+//! Routed on the way (under the service's lock, as on the UDP thread) and sent from the
+//! destination's socket at once, a forwarded frame costs a receive and a send: mavlink-router's
+//! epoll loop pays an `epoll_wait` beside them for every wake-up.
+//!
+//! The receive times out every [`RECEIVE_TIMEOUT`] so that the thread looks at the time (peer
+//! expiry). When its link's task ends (the router stops or its runtime goes) the task's
+//! [`StopReceiving`] is dropped: it shuts the socket's receive side, which wakes the blocked
+//! receive at once, and waits for the thread to end, so that the socket is closed (its port free
+//! again) when the router's shutdown returns.
+
+use std::io;
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use tokio::time::Instant;
+
+use super::batch::DatagramBatch;
+use super::DatagramSocket;
+
+/// Longest a receive waits before the thread looks at the time and whether to stop.
+pub const RECEIVE_TIMEOUT: Duration = Duration::from_millis(200);
+/// Consecutive failed receives (not timeouts) after which the thread pauses for
+/// [`RECEIVE_TIMEOUT`] instead of retrying at once (a socket in a persistent error state must not
+/// spin a core).
+const ERRORS_BEFORE_PAUSE: u32 = 100;
+
+/// What a receive thread does with what it receives.
+pub trait Receive: Send + 'static {
+    /// The datagrams of one receive, all received by `now`.
+    fn datagrams(&mut self, batch: &DatagramBatch, now: Instant) -> ControlFlow<()>;
+    /// After every receive and every timeout.
+    fn tick(&mut self, now: Instant) -> ControlFlow<()>;
+}
+
+/// Longest [`StopReceiving`]'s drop waits for the thread (it is left to end on its own after).
+const STOP_PATIENCE: Duration = Duration::from_secs(1);
+
+/// Dropped, ends the receive thread and waits for it (at most [`STOP_PATIENCE`]).
+#[derive(Debug)]
+pub struct StopReceiving {
+    stop: Arc<AtomicBool>,
+    socket: Arc<DatagramSocket>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Drop for StopReceiving {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        // Wakes a receive blocked on the socket (Linux does so even for an unconnected UDP
+        // socket, while reporting ENOTCONN); the socket still sends.
+        let _ = nix::sys::socket::shutdown(
+            std::os::fd::AsRawFd::as_raw_fd(self.socket.socket()),
+            nix::sys::socket::Shutdown::Read,
+        );
+        let Some(thread) = self.thread.take() else { return };
+        let waited = std::time::Instant::now();
+        while !thread.is_finished() {
+            if waited.elapsed() > STOP_PATIENCE {
+                tracing::warn!("a udp receive thread did not end within {STOP_PATIENCE:?}");
+                return;
+            }
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        let _ = thread.join();
+    }
+}
+
+/// Starts the thread receiving from `socket` (made with [`DatagramSocket::blocking`]).
+pub fn spawn(
+    link: String,
+    socket: Arc<DatagramSocket>,
+    mut receive: impl Receive,
+) -> io::Result<StopReceiving> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let stopping = stop.clone();
+    let name = crate::datagram_thread::THREAD_NAME.to_string();
+    let receiving = socket.clone();
+    let thread = std::thread::Builder::new().name(name).spawn(move || {
+        let socket = receiving;
+        let mut batch = DatagramBatch::new();
+        let mut errors = 0u32;
+        while !stopping.load(Ordering::Relaxed) {
+            let flow = match batch.recv_waiting(socket.socket()) {
+                Ok(_) => {
+                    errors = 0;
+                    receive.datagrams(&batch, Instant::now())
+                }
+                Err(e) if is_timeout(&e) => ControlFlow::Continue(()),
+                Err(e) => {
+                    // ICMP errors from earlier sends (a refused send while nobody listened yet)
+                    // surface here: logged, not fatal.
+                    tracing::debug!(link = %link, "udp receive error: {e}");
+                    errors += 1;
+                    if errors >= ERRORS_BEFORE_PAUSE {
+                        tracing::warn!(link = %link, "udp receive keeps failing ({e}): pausing");
+                        std::thread::sleep(RECEIVE_TIMEOUT);
+                        errors = 0;
+                    }
+                    ControlFlow::Continue(())
+                }
+            };
+            if flow.is_break() || receive.tick(Instant::now()).is_break() {
+                break;
+            }
+        }
+    })?;
+    Ok(StopReceiving { stop, socket, thread: Some(thread) })
+}
+
+fn is_timeout(e: &io::Error) -> bool {
+    matches!(
+        e.kind(),
+        io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut | io::ErrorKind::Interrupted
+    )
+}
