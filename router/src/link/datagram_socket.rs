@@ -17,7 +17,7 @@ use tokio::io::Interest;
 
 /// A UDP socket whose sends never wait unless asked to; received either through the runtime
 /// (registered for readability) or by a thread of its own that blocks in the receive
-/// ([`crate::link::udp_receiver`], Linux).
+/// (`link::udp_receiver`, Linux).
 #[derive(Debug)]
 pub struct DatagramSocket {
     reader: Reader,
