@@ -43,6 +43,19 @@ fn udp_threads() -> usize {
         .count()
 }
 
+/// Waits until `count` threads carry the UDP threads' name (a new thread names itself once it
+/// runs), at most [`PATIENCE`]; the count seen last.
+fn udp_threads_become(count: usize) -> usize {
+    let deadline = std::time::Instant::now() + PATIENCE;
+    loop {
+        let now = udp_threads();
+        if now == count || std::time::Instant::now() > deadline {
+            return now;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
 /// Receives on `socket` until a frame from `sysid` with `sequence` comes (others are skipped).
 fn expect_frame(socket: &UdpSocket, sysid: u8, sequence: u8) -> SocketAddr {
     let mut buf = [0u8; 512];
@@ -76,7 +89,7 @@ async fn udp_links_receive_on_threads_of_their_own_and_shutdown_ends_them() {
     config.name = "autopilot".into();
     link::start(config, router.handle()).await.expect("start the client link");
     // The router's UDP thread and one receive thread per link.
-    assert_eq!(udp_threads(), before + 3, "UDP thread + two receive threads");
+    assert_eq!(udp_threads_become(before + 3), before + 3, "UDP thread + two receive threads");
 
     let gcs = loopback();
     let client_port = tokio::task::spawn_blocking(move || {
@@ -93,6 +106,7 @@ async fn udp_links_receive_on_threads_of_their_own_and_shutdown_ends_them() {
     assert_eq!(client_port, remote);
 
     router.shutdown().await;
+    // Joined before the shutdown returned: gone from /proc at once.
     assert_eq!(udp_threads(), before, "every UDP thread ended with the shutdown");
     // The server's port is free again at once.
     UdpSocket::bind(server).expect("the server link's port is free after shutdown");

@@ -116,7 +116,8 @@ pub async fn start(config: LinkConfig, router: RouterHandle) -> io::Result<JoinH
             #[cfg(target_os = "linux")]
             if socket.receives_on_thread() {
                 let server =
-                    udp::run_server_receiving_on_thread(socket, options, peer_timeout, router);
+                    udp::start_server_receiving_on_thread(socket, options, peer_timeout, router)
+                        .map_err(|e| with_context(e, "no receive thread"))?;
                 return Ok(runtime.spawn(server));
             }
             runtime.spawn(udp::run_server(socket, options, peer_timeout, router))

@@ -224,34 +224,29 @@ async fn send_queued(socket: &DatagramSocket, addresses: &Addresses, out: Outbou
     }
 }
 
-/// The server with a receive thread of its own ([`udp_receiver`]): the thread admits peers and
-/// routes; this task sends the output queue and, dropped, stops the thread.
+/// Starts the server's receive thread ([`udp_receiver`]: it admits peers and routes) and returns
+/// the task that sends the output queue and, dropped, stops the thread. An error if the thread
+/// cannot be made.
 #[cfg(target_os = "linux")]
-pub async fn run_server_receiving_on_thread(
+pub fn start_server_receiving_on_thread(
     socket: Arc<DatagramSocket>,
     options: LinkOptions,
     peer_timeout: Duration,
     router: RouterHandle,
-) {
+) -> std::io::Result<impl std::future::Future<Output = ()> + Send + 'static> {
     let name = options.name.clone();
+    let runtime = router.datagram_runtime();
     let (server, mut outbound) = Server::new(socket.clone(), options, router);
     let addresses = server.addresses.clone();
-    let receiving = ServerThread {
-        server,
-        runtime: tokio::runtime::Handle::current(),
-        peer_timeout,
-        next_expiry: Instant::now() + EXPIRY_CHECK,
-    };
-    let _stop = match udp_receiver::spawn(name.clone(), socket.clone(), receiving) {
-        Ok(stop) => stop,
-        Err(e) => {
-            tracing::error!(link = %name, "no udp receive thread ({e}): the link receives nothing");
-            return;
+    let receiving =
+        ServerThread { server, runtime, peer_timeout, next_expiry: Instant::now() + EXPIRY_CHECK };
+    let stop = udp_receiver::spawn(name.clone(), socket.clone(), receiving)?;
+    Ok(async move {
+        let _stop = stop;
+        while let Some(out) = outbound.recv().await {
+            send_queued(&socket, &addresses, out, &name).await;
         }
-    };
-    while let Some(out) = outbound.recv().await {
-        send_queued(&socket, &addresses, out, &name).await;
-    }
+    })
 }
 
 /// The server's receive thread's state (the peer table is the thread's alone).
@@ -330,43 +325,41 @@ pub async fn attach_client(
     remote: SocketAddr,
     options: LinkOptions,
     router: RouterHandle,
-) -> Option<impl std::future::Future<Output = ()> + Send + 'static> {
+) -> Option<std::pin::Pin<Box<dyn std::future::Future<Output = ()> + Send + 'static>>> {
     let (tx, outbound) = mpsc::channel(LINK_QUEUE_LEN);
     let name = options.name.clone();
     let queue = Box::new(LinkSink::Frames(tx));
     let sink = LinkSink::Datagram { socket: socket.clone(), peer: remote, queue };
     let input = router.attach(options, sink).await.ok()?;
-    Some(run_client(socket, remote, name, input, outbound))
-}
-
-/// Runs an attached client until the router stops: on a receive thread of its own where the
-/// socket is made for one ([`DatagramSocket::receives_on_thread`]), on this task otherwise.
-async fn run_client(
-    socket: Arc<DatagramSocket>,
-    remote: SocketAddr,
-    name: String,
-    input: LinkInput,
-    outbound: mpsc::Receiver<Arc<[u8]>>,
-) {
     #[cfg(target_os = "linux")]
     if socket.receives_on_thread() {
         let receiving = ClientThread { input, name: name.clone() };
-        let _stop = match udp_receiver::spawn(name.clone(), socket.clone(), receiving) {
+        let stop = match udp_receiver::spawn(name.clone(), socket.clone(), receiving) {
             Ok(stop) => stop,
             Err(e) => {
                 tracing::error!(link = %name, "no udp receive thread ({e}): the link receives nothing");
-                return;
+                return None;
             }
         };
-        let mut outbound = outbound;
-        while let Some(frame) = outbound.recv().await {
-            if let Err(e) = socket.send_to(&frame, remote).await {
-                tracing::debug!(link = %name, %remote, "udp send failed: {e}");
-            }
-        }
-        return;
+        return Some(Box::pin(send_client_queue(socket, remote, name, outbound, stop)));
     }
-    run_client_on_task(socket, remote, name, input, outbound).await
+    Some(Box::pin(run_client_on_task(socket, remote, name, input, outbound)))
+}
+
+/// Sends the client's queue until the router stops; dropped, stops the receive thread.
+#[cfg(target_os = "linux")]
+async fn send_client_queue(
+    socket: Arc<DatagramSocket>,
+    remote: SocketAddr,
+    name: String,
+    mut outbound: mpsc::Receiver<Arc<[u8]>>,
+    _stop: udp_receiver::StopReceiving,
+) {
+    while let Some(frame) = outbound.recv().await {
+        if let Err(e) = socket.send_to(&frame, remote).await {
+            tracing::debug!(link = %name, %remote, "udp send failed: {e}");
+        }
+    }
 }
 
 /// The client's receive thread's state.
