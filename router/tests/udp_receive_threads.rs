@@ -1,10 +1,12 @@
 //! UDP links on a multi-thread runtime, as `propsonar run` sets them up: each receives on a
 //! thread of its own (blocking `recvmmsg`, no readiness wake-up). Frames cross a server link and
-//! a client link both ways, and the router's shutdown ends every receive thread and frees the
-//! ports before it returns. A test binary of its own, so that the threads it counts by name are
+//! a client link both ways, and the router's shutdown, under a flood, ends every receive thread
+//! within 1 s and frees the ports before it returns. A test binary of its own, so that the threads it counts by name are
 //! its own.
 
 use std::net::{SocketAddr, UdpSocket};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Duration;
 
 use propsonar_dialect::frame::{encode, MAX_FRAME_LEN};
@@ -71,7 +73,7 @@ fn expect_frame(socket: &UdpSocket, sysid: u8, sequence: u8) -> SocketAddr {
 
 #[cfg(target_os = "linux")]
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn udp_links_receive_on_threads_of_their_own_and_shutdown_ends_them() {
+async fn udp_links_receive_on_threads_of_their_own_and_shutdown_under_a_flood_ends_them() {
     let before = udp_threads();
     let router = Router::spawn(ServiceOptions {
         routing: RouterOptions::default(),
@@ -105,7 +107,29 @@ async fn udp_links_receive_on_threads_of_their_own_and_shutdown_ends_them() {
     .expect("the exchange");
     assert_eq!(client_port, remote);
 
+    // A flood of 0xFE datagrams on the server link while the router shuts down: issue 12's
+    // bound, 1 s, holds for the receive threads too.
+    let flooding = Arc::new(AtomicBool::new(true));
+    let flooder = {
+        let flooding = flooding.clone();
+        let noisy = loopback();
+        std::thread::spawn(move || {
+            let mut sent = 0u64;
+            while flooding.load(Ordering::Relaxed) {
+                if noisy.send_to(&[0xFE; 1024], server).is_ok() {
+                    sent += 1;
+                }
+            }
+            sent
+        })
+    };
+    std::thread::sleep(Duration::from_millis(100));
+    let shutting_down = std::time::Instant::now();
     router.shutdown().await;
+    let took = shutting_down.elapsed();
+    flooding.store(false, Ordering::Relaxed);
+    assert!(flooder.join().expect("the flooder") > 0, "the flood ran");
+    assert!(took < Duration::from_secs(1), "shutdown under a flood took {took:?}");
     // Joined before the shutdown returned: gone from /proc at once.
     assert_eq!(udp_threads(), before, "every UDP thread ended with the shutdown");
     // The server's port is free again at once.
