@@ -89,14 +89,20 @@ impl DatagramBatch {
     /// is); returns how many datagrams. [`receive`] tells the runtime when the socket is drained.
     #[cfg(target_os = "linux")]
     pub fn recv(&mut self, socket: &std::net::UdpSocket) -> std::io::Result<usize> {
-        self.recv_with(socket, nix::sys::socket::MsgFlags::MSG_DONTWAIT)
+        self.recv_with(socket, nix::sys::socket::MsgFlags::MSG_DONTWAIT, BATCH)
     }
 
     /// Waits for the first datagram (up to the socket's receive timeout: WouldBlock then), then
-    /// takes what else is queued without waiting; returns how many datagrams.
+    /// takes what else is queued without waiting, `at_most` datagrams in all (1 to [`BATCH`]);
+    /// returns how many. With `at_most` 1 the kernel does not look for a second one, which costs
+    /// about as much as taking it where datagrams come one at a time.
     #[cfg(target_os = "linux")]
-    pub fn recv_waiting(&mut self, socket: &std::net::UdpSocket) -> std::io::Result<usize> {
-        self.recv_with(socket, nix::sys::socket::MsgFlags::MSG_WAITFORONE)
+    pub fn recv_waiting(
+        &mut self,
+        socket: &std::net::UdpSocket,
+        at_most: usize,
+    ) -> std::io::Result<usize> {
+        self.recv_with(socket, nix::sys::socket::MsgFlags::MSG_WAITFORONE, at_most)
     }
 
     #[cfg(target_os = "linux")]
@@ -104,6 +110,7 @@ impl DatagramBatch {
         &mut self,
         socket: &std::net::UdpSocket,
         flags: nix::sys::socket::MsgFlags,
+        at_most: usize,
     ) -> std::io::Result<usize> {
         use nix::sys::socket::{recvmmsg, ControlMessageOwned, MsgFlags};
         use std::io::IoSliceMut;
@@ -113,8 +120,9 @@ impl DatagramBatch {
         let (notes, kernel_drops) = (&mut self.notes, &mut self.kernel_drops);
         let count = HEADERS.with_borrow_mut(|headers| {
             let mut slices = buffers.each_mut().map(|b| [IoSliceMut::new(&mut b[..])]);
-            let received = recvmmsg(socket.as_raw_fd(), headers, slices.iter_mut(), flags, None)
-                .map_err(std::io::Error::from)?;
+            let received =
+                recvmmsg(socket.as_raw_fd(), headers, slices.iter_mut().take(at_most), flags, None)
+                    .map_err(std::io::Error::from)?;
             let (mut count, mut control_cut) = (0, false);
             for (i, message) in received.enumerate() {
                 control_cut |= message.flags.contains(MsgFlags::MSG_CTRUNC);

@@ -83,11 +83,14 @@ pub fn spawn(
         let socket = receiving;
         let mut batch = DatagramBatch::new();
         let mut errors = 0u32;
+        let mut size = BatchSize::default();
         while !stopping.load(Ordering::Relaxed) {
-            let flow = match batch.recv_waiting(socket.socket()) {
-                Ok(_) => {
+            let flow = match batch.recv_waiting(socket.socket(), size.at_most()) {
+                Ok(count) => {
                     errors = 0;
-                    receive.datagrams(&batch, Instant::now())
+                    let now = Instant::now();
+                    size.received(count, now);
+                    receive.datagrams(&batch, now)
                 }
                 Err(e) if is_timeout(&e) => ControlFlow::Continue(()),
                 Err(e) => {
@@ -111,9 +114,85 @@ pub fn spawn(
     Ok(StopReceiving { stop, socket, thread: Some(thread) })
 }
 
+/// How many datagrams to take per receive: one while they come one at a time (a receive of
+/// several looks for a second datagram each time, for nothing), a whole batch once they come
+/// faster than one per [`QUICK_SUCCESSION`] or several at once.
+#[derive(Debug, Default)]
+struct BatchSize {
+    single: bool,
+    /// Receives in a row that took one datagram.
+    ones: u32,
+    last: Option<Instant>,
+}
+
+/// Receives returning closer together than this mean datagrams are queueing.
+const QUICK_SUCCESSION: Duration = Duration::from_micros(50);
+/// Receives of one datagram in a row before taking one at a time.
+const ONES_BEFORE_SINGLE: u32 = 8;
+
+impl BatchSize {
+    fn at_most(&self) -> usize {
+        if self.single {
+            1
+        } else {
+            super::batch::BATCH
+        }
+    }
+
+    fn received(&mut self, count: usize, now: Instant) {
+        let quick =
+            self.last.is_some_and(|last| now.saturating_duration_since(last) < QUICK_SUCCESSION);
+        self.last = Some(now);
+        if count > 1 || quick {
+            self.single = false;
+            self.ones = 0;
+        } else {
+            self.ones = self.ones.saturating_add(1);
+            self.single = self.ones >= ONES_BEFORE_SINGLE;
+        }
+    }
+}
+
 fn is_timeout(e: &io::Error) -> bool {
     matches!(
         e.kind(),
         io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut | io::ErrorKind::Interrupted
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::link::batch::BATCH;
+
+    #[test]
+    fn datagrams_one_at_a_time_are_taken_singly_and_a_queue_brings_the_batch_back() {
+        let mut size = BatchSize::default();
+        let mut now = Instant::now();
+        let spaced = Duration::from_millis(1);
+        assert_eq!(size.at_most(), BATCH, "a whole batch to begin with");
+        for i in 1..=ONES_BEFORE_SINGLE {
+            now += spaced;
+            size.received(1, now);
+            let expected = if i < ONES_BEFORE_SINGLE { BATCH } else { 1 };
+            assert_eq!(size.at_most(), expected, "after {i} single receives 1 ms apart");
+        }
+        // One datagram, but right after the one before: they queue.
+        now += QUICK_SUCCESSION / 2;
+        size.received(1, now);
+        assert_eq!(size.at_most(), BATCH);
+        // Spaced again: single after as many in a row as before, never sooner.
+        for _ in 1..ONES_BEFORE_SINGLE {
+            now += spaced;
+            size.received(1, now);
+            assert_eq!(size.at_most(), BATCH);
+        }
+        now += spaced;
+        size.received(1, now);
+        assert_eq!(size.at_most(), 1);
+        // Several at once (a batch mode receive) bring the batch back as well.
+        now += spaced;
+        size.received(3, now);
+        assert_eq!(size.at_most(), BATCH);
+    }
 }
