@@ -304,9 +304,15 @@ fn main() {
     if let Err(skipped) = &routerd {
         notes.push(skipped.clone());
     }
-    for _ in 0..rounds {
+    // Which router goes first alternates too, so that a load that drifts over a round does not
+    // favour one of them.
+    for round in 0..rounds {
+        let routerd_first = round % 2 == 1;
+        if let (true, Ok(binary)) = (routerd_first, &routerd) {
+            measure_routerd(binary, &repo_root, epoch, &mut rows, &mut notes);
+        }
         measure_propsonar(epoch, &mut rows, &mut notes);
-        if let Ok(binary) = &routerd {
+        if let (false, Ok(binary)) = (routerd_first, &routerd) {
             measure_routerd(binary, &repo_root, epoch, &mut rows, &mut notes);
         }
     }
