@@ -16,8 +16,9 @@ use propsonar_dialect::propsonar::MavState;
 use propsonar_dialect::samples;
 use propsonar_dialect::signing::{Signer, SigningKey, Verifier};
 use propsonar_dialect::{
-    distance_sensor_from_estimate, encode, sensor_heartbeat, Decoder, DistanceSensorConfig,
-    MavHeader, MavMessage, MavlinkVersion, Message, MAX_FRAME_LEN,
+    distance_sensor_from_estimate, encode, obstacle_distance_from_wall, oriented_distance_sensor,
+    sensor_heartbeat, Decoder, DistanceSensorConfig, MavHeader, MavMessage, MavlinkVersion,
+    MeasuredWall, Message, OrientationPolicy, SectorLayout, MAX_FRAME_LEN,
 };
 
 /// Sender ids of the encoded frames (vehicle sysid 1, MAV_COMP_ID_PERIPHERAL).
@@ -149,6 +150,11 @@ fn sample_messages() -> Vec<(MavlinkVersion, MavMessage)> {
         ..DistanceSensorConfig::default()
     };
     let status = samples::status();
+    let wall = MeasuredWall {
+        distance_m: 0.74,
+        azimuth_rad: 23f32.to_radians(),
+        elevation_rad: -5f32.to_radians(),
+    };
     // A synthetic delay series with an echo peak near lag 170, sent as 300 elements in 3 slices.
     let series: Vec<f32> = (0..700)
         .map(|i| (i as f32 * 0.05).sin() * 0.1 + if i == 170 { 1.0 } else { 0.0 })
@@ -165,6 +171,28 @@ fn sample_messages() -> Vec<(MavlinkVersion, MavMessage)> {
             )),
         ),
         (MavlinkVersion::V2, MavMessage::PROPSONAR_STATUS(status)),
+        // An array's outputs: a wall 0.74 m away whose normal is 23 deg right, 5 deg down.
+        (
+            MavlinkVersion::V2,
+            MavMessage::DISTANCE_SENSOR(oriented_distance_sensor(
+                &DistanceSensorConfig::default(),
+                1300,
+                &wall,
+                81,
+                2.5e-5,
+                true,
+                OrientationPolicy::default(),
+            )),
+        ),
+        (
+            MavlinkVersion::V2,
+            MavMessage::OBSTACLE_DISTANCE(obstacle_distance_from_wall(
+                &DistanceSensorConfig::default(),
+                &SectorLayout::default(),
+                1_300_000,
+                Some(&wall),
+            )),
+        ),
     ];
     messages.extend(
         DelaySeriesSlices::new(layout, &series, 41, 1300, 48_000)
@@ -286,6 +314,17 @@ fn frame_json(
             ("offset", m.offset.to_string()),
             ("count", m.count.to_string()),
             ("data", list(&m.data)),
+        ],
+        MavMessage::OBSTACLE_DISTANCE(m) => vec![
+            ("time_usec", m.time_usec.to_string()),
+            ("distances", list(&m.distances)),
+            ("min_distance", m.min_distance.to_string()),
+            ("max_distance", m.max_distance.to_string()),
+            ("sensor_type", (m.sensor_type as u32).to_string()),
+            ("increment", m.increment.to_string()),
+            ("increment_f", num(m.increment_f)),
+            ("angle_offset", num(m.angle_offset)),
+            ("frame", (m.frame as u32).to_string()),
         ],
         _ => Vec::new(),
     };

@@ -11,7 +11,10 @@
 //!   raw bytes; [`scanner`]: the linear, resynchronising [`Scanner`] that the decoder, the
 //!   firmware and the router all cut streams with. [`decoder`]: byte-fed [`Decoder`].
 //! - [`distance_sensor`]: [`distance_sensor_from_estimate`]; [`range`]: [`propsonar_range_from_estimate`],
-//!   the full-resolution PROPSONAR_RANGE sent beside it. [`delay_series`]: slicing and rebuilding
+//!   the full-resolution PROPSONAR_RANGE sent beside it. For microphone arrays that measure the
+//!   wall's normal: [`orientation`] ([`oriented_distance_sensor`]: the nearest standard
+//!   orientation or ROTATION_CUSTOM with the quaternion) and [`obstacle_distance`]
+//!   ([`obstacle_distance_from_wall`]: OBSTACLE_DISTANCE sectors of the wall plane). [`delay_series`]: slicing and rebuilding
 //!   PROPSONAR_DELAY_SERIES. [`params`] and [`commands`]: the PARAM names and COMMAND_LONGs the
 //!   sensor serves. [`heartbeat`]: its HEARTBEAT. [`signing`]: MAVLink 2 signing and replay checks.
 //!
@@ -44,6 +47,8 @@ pub mod frame;
 pub mod frame_view;
 pub mod heartbeat;
 pub mod lengths;
+pub mod obstacle_distance;
+pub mod orientation;
 pub mod params;
 pub mod range;
 pub mod samples;
@@ -57,8 +62,12 @@ pub use frame_view::{CrcExtras, DialectCrcExtras, DialectLengths, Frame, FrameEr
 pub use heartbeat::sensor_heartbeat;
 pub use mavlink_core;
 pub use mavlink_core::{MavHeader, MavlinkVersion, Message, MessageData};
+pub use obstacle_distance::{obstacle_distance_from_wall, SectorLayout};
+pub use orientation::{oriented_distance_sensor, MeasuredWall, OrientationPolicy};
 pub use propsonar::MavMessage;
-pub use range::{propsonar_range_from_estimate, RangeEstimate};
+pub use range::{
+    propsonar_range_from_estimate, propsonar_range_with_direction, RangeDirection, RangeEstimate,
+};
 pub use scanner::{ScanPolicy, Scanned, Scanner, ScannerStats};
 
 /// Message id of PROPSONAR_STATUS (see message_definitions/propsonar.xml).

@@ -41,6 +41,36 @@ pub fn propsonar_range_from_estimate(
     }
 }
 
+/// What an array adds to PROPSONAR_RANGE: the measured normal and the orientation its
+/// DISTANCE_SENSOR reports ([`crate::orientation::oriented_distance_sensor`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RangeDirection {
+    /// Azimuth (+ right) and elevation (+ up) of the normal, body FRD (rad).
+    pub azimuth_rad: f32,
+    pub elevation_rad: f32,
+    /// One standard deviation of the direction (rad); NaN when unknown.
+    pub angle_std_rad: f32,
+    pub orientation: crate::propsonar::MavSensorOrientation,
+}
+
+/// [`propsonar_range_from_estimate`] with an array's direction: the orientation always, the
+/// angles when the estimate is valid (NaN otherwise, like the distance).
+pub fn propsonar_range_with_direction(
+    config: &DistanceSensorConfig,
+    time_usec: u64,
+    estimate: &RangeEstimate,
+    direction: &RangeDirection,
+) -> PROPSONAR_RANGE_DATA {
+    let mut range = propsonar_range_from_estimate(config, time_usec, estimate);
+    range.orientation = direction.orientation;
+    if range.reflector_count > 0 {
+        range.azimuth_rad = direction.azimuth_rad;
+        range.elevation_rad = direction.elevation_rad;
+        range.angle_std_rad = direction.angle_std_rad;
+    }
+    range
+}
+
 /// What PROPSONAR_RANGE is built from (the estimator's output, as plain numbers).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RangeEstimate {

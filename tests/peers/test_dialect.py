@@ -91,6 +91,41 @@ def test_delay_series_rebuilds_in_python_from_the_documented_rule(propsonar_mavl
     assert max(series) == pytest.approx(slices[0].value_max)
 
 
+def test_an_arrays_wall_reads_back_the_way_ardupilot_and_px4_read_it(propsonar_mavlink, rust_frames):
+    """frames.rs sends a wall 0.74 m away whose normal is 23 deg right and 5 deg down, as an
+    oriented DISTANCE_SENSOR and as OBSTACLE_DISTANCE. PX4 takes a CUSTOM sensor's yaw from the
+    quaternion; ArduPilot's proximity backend takes element j at j * increment_f + angle_offset and
+    keeps only values within [min_distance, max_distance]."""
+    import math
+
+    data, _ = rust_frames
+    _, msgs = parse_all(propsonar_mavlink, data)
+    custom = [m for m in msgs if m.get_type() == "DISTANCE_SENSOR"
+              and m.orientation == propsonar_mavlink.MAV_SENSOR_ROTATION_CUSTOM]
+    assert len(custom) == 1
+    w, x, y, z = custom[0].quaternion
+    yaw = math.degrees(math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+    pitch = math.degrees(math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x)))))
+    assert yaw == pytest.approx(23.0, abs=1e-3)
+    assert pitch == pytest.approx(-5.0, abs=1e-3)
+    assert custom[0].current_distance == 74
+
+    (obstacle,) = [m for m in msgs if m.get_type() == "OBSTACLE_DISTANCE"]
+    assert obstacle.frame == propsonar_mavlink.MAV_FRAME_BODY_FRD
+    count = min(int(360.0 / abs(obstacle.increment_f) + 0.5), 72)
+    valid = [(j * obstacle.increment_f + obstacle.angle_offset, d)
+             for j, d in enumerate(obstacle.distances[:count])
+             if d not in (0, 65535) and obstacle.min_distance <= d <= obstacle.max_distance]
+    assert len(valid) >= 10
+    # Horizontal rays: the plane is d / (cos(el) cos(angle - az)) away, nearest about the normal
+    # (within a sector: neighbours of the normal can round to the same centimetre).
+    for angle, d in valid:
+        want = 74 / (math.cos(math.radians(5.0)) * math.cos(math.radians(angle - 23.0)))
+        assert d == round(want), (angle, d)
+    angle, _ = min(valid, key=lambda v: v[1])
+    assert abs(angle - 23.0) <= obstacle.increment_f
+
+
 def test_rust_decodes_pymavlink_frames_among_garbage(propsonar_mavlink, frames_bin):
     mav_module = propsonar_mavlink
     sender = mav_module.MAVLink(None, srcSystem=1, srcComponent=190)
