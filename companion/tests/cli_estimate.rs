@@ -5,6 +5,10 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
+/// The same with a 4-mic geometry.
+#[path = "cli_estimate/array.rs"]
+mod array;
+
 fn propsonar(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_propsonar"))
         .args(args)
@@ -119,6 +123,8 @@ fn estimate_formats_methods_and_plot() {
         for key in ["time_s", "distance_m", "delay_s", "quality", "detected"] {
             assert!(v.get(key).is_some(), "{key} missing in {line}");
         }
+        // A pair's records are the six fields only (the array's angle fields never appear).
+        assert_eq!(v.as_object().map(|o| o.len()), Some(6), "{line}");
         n += 1;
     }
     assert_eq!(n, 43); // (2 s x 44100 - 2048) / 2048 + 1

@@ -3,12 +3,15 @@
 //! The path (`cli::pipeline`, shared with `listen`): audio stream (propsonar-audio) -> dsp `Framer`
 //! -> dsp `Estimator` -> record writer;
 //! propsonar-eval only draws the `--plot`. `time_s` is the end of the frame an estimate comes from.
+//! A `--geometry` with more than two mics runs the array estimator instead (`cli::array`) and
+//! the records gain the wall normal's angle columns.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use propsonar_audio::open_wav_input;
 
+use crate::cli::array::{array_geometry, ArrayPipeline};
 use crate::cli::pipeline::{
     load_dsp_geometry, EstimatorArgs, Pipeline, RecordWriter, TimedEstimate,
 };
@@ -26,7 +29,8 @@ const HEATMAP_MARGIN_M: f32 = 0.1;
 /// Arguments of `propsonar estimate`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// WAV with at least two channels (ch0 = front/wall-side mic, ch1 = rear), or `-` for stdin.
+    /// WAV with at least two channels (ch0 = front/wall-side mic, ch1 = rear), or `-` for stdin;
+    /// with an array geometry (3..=8 mics) one channel per mic in the geometry's `mics` order.
     pub wav: PathBuf,
     #[command(flatten)]
     pub estimator: EstimatorArgs,
@@ -47,6 +51,9 @@ struct Run {
 pub fn run(args: Args) -> Result<(), CliError> {
     let name = args.wav.display().to_string();
     let mut wav = open_wav_input(&args.wav).map_err(CliError::input)?;
+    if let Some(geometry) = array_geometry(args.estimator.geometry.as_deref()) {
+        return run_array(&args, &mut wav, &name, &geometry);
+    }
     if wav.channels() < 2 {
         return Err(CliError::input(format!(
             "{name}: {} channel; estimate needs 2 (ch0 = front/wall-side mic, ch1 = rear)",
@@ -100,19 +107,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    if pipeline.non_finite_frames() > 0 {
-        if run.estimates.is_empty() {
-            return Err(CliError::input(format!(
-                "{name}: all {} frames hold NaN or infinite samples; no estimate",
-                pipeline.frames()
-            )));
-        }
-        tracing::warn!(
-            "{name}: {} of {} frames hold NaN or infinite samples and gave no estimate",
-            pipeline.non_finite_frames(),
-            pipeline.frames()
-        );
-    }
+    refuse_non_finite(&name, pipeline.non_finite_frames(), pipeline.frames(), &run.estimates)?;
     run.heatmap = heatmap_bins.map(|bins| DelayHeatmap {
         frame_times_s: run.estimates.iter().map(|e| e.time_s).collect(),
         sample_rate_hz: fs,
@@ -149,4 +144,59 @@ pub fn run(args: Args) -> Result<(), CliError> {
         draw_heatmap(plot, &title, &heatmap, &overlay).map_err(|e| CliError::Runtime(e.into()))?;
     }
     Ok(())
+}
+
+/// Warns about frames refused for NaN or infinite samples; an error when no frame gave an estimate.
+fn refuse_non_finite(
+    name: &str,
+    non_finite: usize,
+    frames: usize,
+    estimates: &[TimedEstimate],
+) -> Result<(), CliError> {
+    if non_finite > 0 {
+        if estimates.is_empty() {
+            return Err(CliError::input(format!(
+                "{name}: all {frames} frames hold NaN or infinite samples; no estimate"
+            )));
+        }
+        tracing::warn!(
+            "{name}: {non_finite} of {frames} frames hold NaN or infinite samples and gave no estimate"
+        );
+    }
+    Ok(())
+}
+
+/// `estimate` with an array geometry: one channel per mic, the angle columns in the records.
+fn run_array(
+    args: &Args,
+    wav: &mut propsonar_audio::InputStream,
+    name: &str,
+    geometry: &propsonar_dsp::array::ArrayGeometry,
+) -> Result<(), CliError> {
+    let mics = geometry.mics.len();
+    if wav.channels() < mics {
+        return Err(CliError::input(format!(
+            "{name}: {} channels; the geometry has {mics} mics (one channel per mic, in its order)",
+            wav.channels()
+        )));
+    }
+    if wav.channels() > mics {
+        tracing::warn!("{name}: {} channels, using the first {mics}", wav.channels());
+    }
+    if args.plot.is_some() {
+        return Err(CliError::input("--plot draws a two-mic delay series; not for an array"));
+    }
+    let config = args.estimator.array_config(wav.sample_rate_hz())?;
+    let mut pipeline = ArrayPipeline::new(config, geometry)?;
+    let mut estimates = Vec::new();
+    let mut block = Vec::new();
+    while wav.read_block(&mut block, READ_BLOCK_FRAMES).map_err(CliError::input)? > 0 {
+        pipeline.push(&block, |e| estimates.push(*e));
+    }
+    refuse_non_finite(name, pipeline.non_finite_frames(), pipeline.frames(), &estimates)?;
+    let mut writer = RecordWriter::create_with(&args.estimator, false, true)?;
+    for e in &estimates {
+        writer.write(e)?;
+    }
+    writer.finish()
 }

@@ -3,6 +3,7 @@
 //! Contract (DESIGN.md): exit 0 on success, 2 on bad usage or bad input with a one-line error naming
 //! the problem, 1 on a runtime failure.
 
+pub mod array;
 pub mod demo;
 pub mod estimate;
 pub mod eval;

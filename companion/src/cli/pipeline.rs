@@ -16,6 +16,11 @@ use crate::cli::CliError;
 
 /// CSV header of the records (DESIGN.md contract).
 pub const CSV_HEADER: &str = "time_s,distance_m,delay_s,quality";
+/// Columns a microphone array (more than two mics, `--geometry` with 3..=8 `mics`) appends to
+/// [`CSV_HEADER`]: the wall normal's azimuth (+ right) and elevation (+ up) in the body frame and
+/// one standard deviation of each, in degrees (README, "estimate output").
+pub const CSV_ANGLE_COLUMNS: &str =
+    "azimuth_deg,elevation_deg,azimuth_sigma_deg,elevation_sigma_deg";
 
 /// Output format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -77,14 +82,7 @@ impl EstimatorArgs {
     pub fn config(&self, sample_rate_hz: u32, input: &str) -> Result<EstimatorConfig, CliError> {
         let mut config = match &self.config {
             None => EstimatorConfig::default(),
-            Some(p) => {
-                let text = std::fs::read_to_string(p)
-                    .map_err(|e| CliError::input(format!("config {}: {e}", p.display())))?;
-                toml::from_str::<EstimatorConfig>(&text).map_err(|e| {
-                    let msg = e.message().lines().next().unwrap_or("invalid TOML").to_string();
-                    CliError::input(format!("config {}: {msg}", p.display()))
-                })?
-            }
+            Some(p) => read_config_toml::<EstimatorConfig>(p)?,
         };
         config.sample_rate_hz = sample_rate_hz as f32;
         if let Some(m) = self.method {
@@ -108,6 +106,16 @@ impl EstimatorArgs {
     }
 }
 
+/// `--config`'s TOML as `T` (unknown keys refused by T); one-line errors naming the file.
+pub fn read_config_toml<T: serde::de::DeserializeOwned>(p: &Path) -> Result<T, CliError> {
+    let text = std::fs::read_to_string(p)
+        .map_err(|e| CliError::input(format!("config {}: {e}", p.display())))?;
+    toml::from_str::<T>(&text).map_err(|e| {
+        let msg = e.message().lines().next().unwrap_or("invalid TOML").to_string();
+        CliError::input(format!("config {}: {msg}", p.display()))
+    })
+}
+
 fn config_error(input: &str, sample_rate_hz: u32, e: ConfigError) -> CliError {
     match e {
         ConfigError::SampleRate { .. } => CliError::input(format!(
@@ -122,6 +130,32 @@ fn config_error(input: &str, sample_rate_hz: u32, e: ConfigError) -> CliError {
 pub struct TimedEstimate {
     pub time_s: f64,
     pub estimate: Estimate,
+    /// The wall normal, where the array measures it (more than two mics); None for a pair.
+    pub angles: Option<WallAngles>,
+}
+
+/// The wall normal an array measured (body FRD), with the variance of each angle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallAngles {
+    /// + right (rad).
+    pub azimuth_rad: f32,
+    /// + up (rad).
+    pub elevation_rad: f32,
+    pub azimuth_var_rad2: f32,
+    pub elevation_var_rad2: f32,
+}
+
+impl WallAngles {
+    /// (azimuth, elevation, azimuth sigma, elevation sigma) in degrees, as the records print them.
+    pub fn degrees(&self) -> [f64; 4] {
+        let sigma = |v: f32| f64::from(v.max(0.0)).sqrt().to_degrees();
+        [
+            f64::from(self.azimuth_rad).to_degrees(),
+            f64::from(self.elevation_rad).to_degrees(),
+            sigma(self.azimuth_var_rad2),
+            sigma(self.elevation_var_rad2),
+        ]
+    }
 }
 
 /// Audio blocks in, estimates out, frame by frame as hops complete.
@@ -195,7 +229,10 @@ impl Pipeline {
             match estimator.process_frame(f, r) {
                 Ok(estimate) => {
                     let time_s = (start + *frame_len as u64) as f64 / *sample_rate_hz;
-                    on_estimate(&TimedEstimate { time_s, estimate }, estimator.output());
+                    on_estimate(
+                        &TimedEstimate { time_s, estimate, angles: None },
+                        estimator.output(),
+                    );
                 }
                 Err(FrameError::NonFinite { .. } | FrameError::Length { .. }) => *non_finite += 1,
             }
@@ -232,7 +269,8 @@ impl Pipeline {
     }
 }
 
-/// One JSONL record: the CSV fields (rounded as in the CSV) plus `detected` and `variance_m2`.
+/// One JSONL record: the CSV fields (rounded as in the CSV) plus `detected` and `variance_m2`;
+/// an array's records add the angle columns (absent for a pair, so its lines do not change).
 #[derive(serde::Serialize)]
 struct JsonRecord {
     time_s: f64,
@@ -241,7 +279,18 @@ struct JsonRecord {
     quality: u8,
     detected: bool,
     variance_m2: f32,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    azimuth_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    elevation_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    azimuth_sigma_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    elevation_sigma_deg: Option<f64>,
 }
+
+/// Decimals of the angle columns (deg).
+const ANGLE_DECIMALS: i32 = 2;
 
 /// `v` rounded to `decimals` places (what the CSV prints).
 fn rounded(v: f64, decimals: i32) -> f64 {
@@ -255,6 +304,8 @@ pub struct RecordWriter {
     format: Format,
     /// Flush after every record (live runs: a reader sees each estimate when it is made).
     flush_each: bool,
+    /// The header has the angle columns (an array): every CSV row has them too.
+    angles: bool,
 }
 
 impl std::fmt::Debug for RecordWriter {
@@ -270,6 +321,15 @@ fn write_error(e: impl std::fmt::Display) -> CliError {
 impl RecordWriter {
     /// Opens `args.output` (bad input if it cannot be created) or stdout and writes the CSV header.
     pub fn create(args: &EstimatorArgs, flush_each: bool) -> Result<Self, CliError> {
+        Self::create_with(args, flush_each, false)
+    }
+
+    /// As [`RecordWriter::create`]; `angles`: an array's records, with [`CSV_ANGLE_COLUMNS`].
+    pub fn create_with(
+        args: &EstimatorArgs,
+        flush_each: bool,
+        angles: bool,
+    ) -> Result<Self, CliError> {
         let sink: Box<dyn Write + Send> = match &args.output {
             Some(p) => Box::new(
                 std::fs::File::create(p)
@@ -279,9 +339,13 @@ impl RecordWriter {
         };
         let mut out = std::io::BufWriter::with_capacity(1 << 16, sink);
         if args.format == Format::Csv {
-            writeln!(out, "{CSV_HEADER}").map_err(write_error)?;
+            if angles {
+                writeln!(out, "{CSV_HEADER},{CSV_ANGLE_COLUMNS}").map_err(write_error)?;
+            } else {
+                writeln!(out, "{CSV_HEADER}").map_err(write_error)?;
+            }
         }
-        let mut writer = Self { out, format: args.format, flush_each };
+        let mut writer = Self { out, format: args.format, flush_each, angles };
         if flush_each {
             writer.out.flush().map_err(write_error)?;
         }
@@ -291,14 +355,28 @@ impl RecordWriter {
     /// Writes one record.
     pub fn write(&mut self, e: &TimedEstimate) -> Result<(), CliError> {
         let est = &e.estimate;
+        // An array's rows always have the angle columns (NaN when an estimate has none).
+        let angles = e.angles.map(|a| a.degrees()).or(self.angles.then_some([f64::NAN; 4]));
         match self.format {
-            Format::Csv => writeln!(
-                self.out,
-                "{:.6},{:.4},{:.7},{}",
-                e.time_s, est.distance_m, est.delay_s, est.quality
-            )
-            .map_err(write_error)?,
+            Format::Csv => {
+                write!(
+                    self.out,
+                    "{:.6},{:.4},{:.7},{}",
+                    e.time_s, est.distance_m, est.delay_s, est.quality
+                )
+                .map_err(write_error)?;
+                if let Some([az, el, saz, sel]) = angles.filter(|_| self.angles) {
+                    write!(self.out, ",{az:.2},{el:.2},{saz:.2},{sel:.2}").map_err(write_error)?;
+                }
+                writeln!(self.out).map_err(write_error)?;
+            }
             Format::Jsonl => {
+                let angle = |k: usize| {
+                    angles
+                        .map(|a| a[k])
+                        .filter(|v| v.is_finite())
+                        .map(|v| rounded(v, ANGLE_DECIMALS))
+                };
                 let record = JsonRecord {
                     time_s: rounded(e.time_s, 6),
                     distance_m: rounded(f64::from(est.distance_m), 4),
@@ -306,6 +384,10 @@ impl RecordWriter {
                     quality: est.quality,
                     detected: est.detected,
                     variance_m2: est.variance_m2,
+                    azimuth_deg: angle(0),
+                    elevation_deg: angle(1),
+                    azimuth_sigma_deg: angle(2),
+                    elevation_sigma_deg: angle(3),
                 };
                 serde_json::to_writer(&mut self.out, &record).map_err(write_error)?;
                 writeln!(self.out).map_err(write_error)?;

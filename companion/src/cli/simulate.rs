@@ -1,6 +1,8 @@
 //! `propsonar simulate`: renders what the two mics hear near a wall (propsonar-sim) block by block
 //! straight into a WAV (any length in constant memory), with the ground truth in a
-//! `<name>.truth.csv` sidecar for `estimate --plot` and the eval.
+//! `<name>.truth.csv` sidecar for `estimate --plot` and the eval. A `--geometry` with 3..=8 mics
+//! renders one channel per mic (the array `estimate` takes); `--wall-azimuth` /
+//! `--wall-elevation` turn the wall's normal away from the body's x-axis.
 
 use std::path::PathBuf;
 
@@ -10,9 +12,11 @@ use propsonar_dsp::geometry_file::load_geometry;
 use propsonar_sim::scene::{PropellerSound, Scene, DEFAULT_SAMPLE_RATE_HZ};
 use propsonar_sim::{Motion, Simulator, VehicleGeometry};
 
+use crate::cli::array::array_geometry;
 use crate::cli::{progress_bar, show_progress, CliError};
 use propsonar_eval::accuracy::conditions::{apply_noise_spec, parse_sound};
 use propsonar_eval::accuracy::truth::{truth_path_for, Truth};
+use propsonar_eval::array::geometries::vehicle;
 
 /// Files longer than this (s of audio) show a progress bar when stderr is a terminal.
 const PROGRESS_MIN_DURATION_S: f64 = 60.0;
@@ -22,6 +26,8 @@ const BLOCK: usize = 4096;
 const MAX_DURATION_S: f64 = 3600.0;
 /// Farthest wall (m) `--distance` and `--to` accept: beyond is a typo.
 const MAX_DISTANCE_M: f64 = 100.0;
+/// Largest |--wall-azimuth| and |--wall-elevation| (deg): the wall's normal within a hemisphere.
+const MAX_WALL_ANGLE_DEG: f64 = 90.0;
 /// Sample rates accepted (Hz): from telephone-grade to well past any sound card.
 const SAMPLE_RATE_RANGE_HZ: std::ops::RangeInclusive<u32> = 1_000..=1_000_000;
 
@@ -47,9 +53,15 @@ pub struct Args {
     /// Length of the file (s).
     #[arg(long, default_value_t = 10.0)]
     pub duration: f64,
-    /// Geometry TOML (DESIGN.md format); default: the paper's vehicle.
+    /// Geometry TOML (DESIGN.md format, 2..=8 mics: one channel each); default: the paper's vehicle.
     #[arg(long)]
     pub geometry: Option<PathBuf>,
+    /// Azimuth of the wall's normal in the body frame (deg, + right); 0: straight ahead.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub wall_azimuth: f64,
+    /// Elevation of the wall's normal in the body frame (deg, + up).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub wall_elevation: f64,
     /// Noise/condition spec: condition names (clean, snr20, snr10, snr0, ambient, floor, soft,
     /// mismatch, hard) and/or key=value items (snr, self, ambient, floor, ceiling, wall, shelf,
     /// mismatch, timing, actuator, order), comma-separated.
@@ -139,6 +151,15 @@ fn check_ranges(args: &Args) -> Result<(), CliError> {
             args.period
         )));
     }
+    for (flag, v) in
+        [("--wall-azimuth", args.wall_azimuth), ("--wall-elevation", args.wall_elevation)]
+    {
+        if !(v.is_finite() && v.abs() <= MAX_WALL_ANGLE_DEG) {
+            return Err(CliError::input(format!(
+                "{flag} must be in [-{MAX_WALL_ANGLE_DEG}, {MAX_WALL_ANGLE_DEG}] deg, got {v}"
+            )));
+        }
+    }
     if !SAMPLE_RATE_RANGE_HZ.contains(&args.sample_rate) {
         return Err(CliError::input(format!(
             "--sample-rate must be in {}..={} Hz, got {}",
@@ -153,14 +174,19 @@ fn check_ranges(args: &Args) -> Result<(), CliError> {
 /// Runs `propsonar simulate`.
 pub fn run(args: Args) -> Result<(), CliError> {
     check_ranges(&args)?;
-    let geometry = match &args.geometry {
-        Some(p) => VehicleGeometry::from(&load_geometry(p).map_err(CliError::input)?),
-        None => VehicleGeometry::paper_vehicle(),
+    let geometry = match (&args.geometry, array_geometry(args.geometry.as_deref())) {
+        (_, Some(array)) => vehicle(&array),
+        (Some(p), None) => VehicleGeometry::from(&load_geometry(p).map_err(CliError::input)?),
+        (None, None) => VehicleGeometry::paper_vehicle(),
     };
     let sound: PropellerSound =
         parse_sound(&args.source).map_err(|e| CliError::input(format!("--source: {e}")))?;
     let scene = Scene::from_geometry(&geometry, f64::from(args.sample_rate), &sound);
-    let scene = apply_noise_spec(scene, &args.noise).map_err(CliError::input)?;
+    let mut scene = apply_noise_spec(scene, &args.noise).map_err(CliError::input)?;
+    if args.wall_azimuth != 0.0 || args.wall_elevation != 0.0 {
+        scene =
+            scene.facing_wall_at(args.wall_azimuth.to_radians(), args.wall_elevation.to_radians());
+    }
     let motion = motion_from(&args)?;
     let front = scene.wall_distance_range_m.0;
     let mut sim = Simulator::new(scene, args.seed).map_err(CliError::input)?;
