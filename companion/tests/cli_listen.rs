@@ -10,6 +10,10 @@ use std::process::{Command, Output, Stdio};
 use std::sync::mpsc;
 use std::time::Duration;
 
+/// The same with a 4-mic geometry.
+#[path = "cli_listen/array.rs"]
+mod array;
+
 const DISTANCE_M: f64 = 0.4;
 /// Longest a test waits for the binary's output.
 const WAIT: Duration = Duration::from_secs(60);

@@ -21,6 +21,17 @@ pub fn array_geometry(path: Option<&Path>) -> Option<ArrayGeometry> {
     load_array_geometry(path?).ok().filter(|g| g.mics.len() > 2)
 }
 
+/// Refuses audio with fewer channels than the array has mics (one channel per mic).
+pub fn check_channels(name: &str, channels: usize, mics: usize) -> Result<(), CliError> {
+    if channels < mics {
+        return Err(CliError::input(format!(
+            "{name}: {channels} channels; the geometry has {mics} mics (one channel per mic, in \
+             its order)"
+        )));
+    }
+    Ok(())
+}
+
 impl EstimatorArgs {
     /// The array estimator's config for audio at `sample_rate_hz`: `--config` is read as an
     /// ArrayConfig TOML (any of its fields), `--frame-len` sets the frame and `--csd-frames` the
@@ -132,6 +143,14 @@ impl ArrayPipeline {
         for pending in &mut self.pending {
             pending.drain(..at);
         }
+    }
+
+    /// `lost_samples` of audio went missing (a dropout): the partial frame is dropped so no frame
+    /// spans the gap, and the time base moves past it.
+    pub fn skip(&mut self, lost_samples: u64) {
+        let pending = self.pending.iter().map(Vec::len).min().unwrap_or(0);
+        self.next_start += pending as u64 + lost_samples;
+        self.pending.iter_mut().for_each(Vec::clear);
     }
 
     /// Frames processed (with or without an estimate).

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 use propsonar_audio::open_wav_input;
 
-use crate::cli::array::{array_geometry, ArrayPipeline};
+use crate::cli::array::{array_geometry, check_channels, ArrayPipeline};
 use crate::cli::pipeline::{
     load_dsp_geometry, EstimatorArgs, Pipeline, RecordWriter, TimedEstimate,
 };
@@ -174,12 +174,7 @@ fn run_array(
     geometry: &propsonar_dsp::array::ArrayGeometry,
 ) -> Result<(), CliError> {
     let mics = geometry.mics.len();
-    if wav.channels() < mics {
-        return Err(CliError::input(format!(
-            "{name}: {} channels; the geometry has {mics} mics (one channel per mic, in its order)",
-            wav.channels()
-        )));
-    }
+    check_channels(name, wav.channels(), mics)?;
     if wav.channels() > mics {
         tracing::warn!("{name}: {} channels, using the first {mics}", wav.channels());
     }

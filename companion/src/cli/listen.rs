@@ -2,9 +2,13 @@
 //! pipe on standard input (`-`: WAV found by its RIFF header, or raw PCM), through the pipeline
 //! `estimate` uses (`cli::pipeline`: Framer -> Estimator, frame by frame as hops complete). Writes
 //! the records to stdout and/or sends DISTANCE_SENSOR, PROPSONAR_STATUS, PROPSONAR_DELAY_SERIES
-//! and HEARTBEAT onto MAVLink links, and can serve the live web view. Dropouts (stalls, overruns,
+//! and HEARTBEAT onto MAVLink links, and can serve the live web view. A `--geometry` with 3..=8 mics
+//! runs the array path instead (`array_run`: the angle columns, the oriented DISTANCE_SENSOR,
+//! OBSTACLE_DISTANCE and the angle in PROPSONAR_RANGE). Dropouts (stalls, overruns,
 //! stream errors) are counted and logged; the end of the input ends the run with a summary line.
 
+mod array_run;
+pub mod array_telemetry;
 mod telemetry;
 
 use std::net::SocketAddr;
@@ -16,6 +20,7 @@ use propsonar_audio::{RawFormat, STDIN_NAME};
 use propsonar_dialect::DistanceSensorConfig;
 use propsonar_web::{Hub, Update};
 
+use super::array::array_geometry;
 use super::pipeline::{load_dsp_geometry, EstimatorArgs, Pipeline, RecordWriter};
 use super::web::RowLags;
 use super::{parse_links, CliError};
@@ -156,6 +161,15 @@ pub fn run(args: Args) -> Result<(), CliError> {
         Some(_) => STDIN_NAME.to_string(),
         None => args.device.clone().unwrap_or_else(|| "default capture device".into()),
     };
+    let orientation = match args.orientation {
+        Orientation::Forward => DistanceSensorConfig::ORIENTATION_FORWARD,
+        Orientation::Right => DistanceSensorConfig::ORIENTATION_RIGHT,
+        Orientation::Left => DistanceSensorConfig::ORIENTATION_LEFT,
+    };
+    if let Some(array) = array_geometry(args.estimator.geometry.as_deref()) {
+        let distance = DistanceSensorConfig { orientation, ..DistanceSensorConfig::default() };
+        return array_run::run(&args, &checked, specs, source, &name, &array, distance);
+    }
     if source.channels() < 2 {
         return Err(CliError::input(format!(
             "{name}: {} channel; listen needs 2 (ch0 = front/wall-side mic, ch1 = rear)",
@@ -170,11 +184,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let distance = DistanceSensorConfig {
         min_distance_m: config.min_distance_m,
         max_distance_m: config.max_distance_m,
-        orientation: match args.orientation {
-            Orientation::Forward => DistanceSensorConfig::ORIENTATION_FORWARD,
-            Orientation::Right => DistanceSensorConfig::ORIENTATION_RIGHT,
-            Orientation::Left => DistanceSensorConfig::ORIENTATION_LEFT,
-        },
+        orientation,
         ..DistanceSensorConfig::default()
     };
     let mut telemetry = SensorTelemetry::new(
@@ -204,15 +214,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let mut failure: Option<CliError> = None;
     let mut next_counters_s = 0.0;
     let mut dropout_log = RateLimit::new(DROPOUT_LOG_BURST, DROPOUT_LOG_PERIOD_S);
-    loop {
-        let chunk = match source.next() {
-            Ok(chunk) => chunk,
-            // A cut-short WAV, a device gone: the run ends with its summary, then the error.
-            Err(e) => {
-                failure = Some(CliError::input(e));
-                break;
-            }
-        };
+    while let Some(chunk) = next_chunk(source.as_mut(), &mut failure) {
         match chunk {
             Chunk::Audio(block) => {
                 stats.frames_in += block[0].len() as u64;
@@ -273,6 +275,21 @@ pub fn run(args: Args) -> Result<(), CliError> {
     eprintln!("{}", stats.summary(&name, audio_s, pipeline.non_finite_frames()));
     outputs.stop();
     failure.map_or(Ok(()), Err)
+}
+
+/// The source's next chunk; None after a read error (a cut-short WAV, a device gone), which goes
+/// to `failure`: the run ends with its summary, then the error.
+fn next_chunk<'a>(
+    source: &'a mut dyn LiveSource,
+    failure: &mut Option<CliError>,
+) -> Option<Chunk<'a>> {
+    match source.next() {
+        Ok(chunk) => Some(chunk),
+        Err(e) => {
+            *failure = Some(CliError::input(e));
+            None
+        }
+    }
 }
 
 /// Lets the first `burst` events through, then one per `period_s` (of audio time), and says how

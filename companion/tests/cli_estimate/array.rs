@@ -46,16 +46,7 @@ fn render_scene(dir: &Path) -> PathBuf {
         &wav.display().to_string(),
     ]);
     assert!(out.status.success(), "simulate: {}", String::from_utf8_lossy(&out.stderr));
-    let spec = ArrayScene {
-        geometry: "square",
-        source: "recorded",
-        condition: "snr20",
-        distance_m: DISTANCE_M,
-        azimuth_deg: AZIMUTH_DEG,
-        elevation_deg: 0.0,
-        duration_s: 2.5,
-        seed: 16,
-    };
+    let spec = ArrayScene::turned("square", DISTANCE_M, AZIMUTH_DEG, 2.5, 16);
     let (audio, _) = render(&spec).expect("renders");
     let mut file = open_wav_input(&wav).expect("opens");
     assert_eq!(file.channels(), 4);

@@ -109,6 +109,7 @@ impl<const MAX_BINS: usize> CsdMatrix<MAX_BINS> {
     }
 
     /// a^H R a at band bin `bin`: real (R is Hermitian), from the upper triangle only.
+    #[inline]
     pub fn hermitian_form(&self, bin: usize, a: &[Complex32]) -> f32 {
         let row = &self.r[bin];
         let mut sum = 0.0f32;
@@ -127,6 +128,7 @@ impl<const MAX_BINS: usize> CsdMatrix<MAX_BINS> {
     }
 
     /// R b at band bin `bin` into `out` (both of length `mics`).
+    #[inline]
     pub fn times(&self, bin: usize, b: &[Complex32], out: &mut [Complex32]) {
         for (m, o) in out.iter_mut().enumerate().take(self.mics) {
             let mut v = Complex32::new(0.0, 0.0);

@@ -187,6 +187,7 @@ impl AmbientTerms {
 }
 
 /// a^H b.
+#[inline]
 fn inner(a: &[Complex32], b: &[Complex32]) -> Complex32 {
     a.iter().zip(b).map(|(x, y)| x.conj() * y).sum()
 }
@@ -195,6 +196,7 @@ fn inner(a: &[Complex32], b: &[Complex32]) -> Complex32 {
 /// x: with A = [a_u, a_v, a_x] and G = A^H A + loading I, h = A G^-1 e_u (unit response at u,
 /// nulls at v and x) and q = A G^-1 e_v; C = c_h^H (A^H R A) c_q with c = columns of adj(G)
 /// (G is Hermitian positive definite, so adj(G) = det(G) G^-1 with det > 0), divided by det^2.
+#[inline]
 pub(crate) fn cross_with_null<const B: usize>(
     csd: &CsdMatrix<B>,
     bin: usize,

@@ -37,6 +37,27 @@ pub struct ArrayScene {
 }
 
 impl ArrayScene {
+    /// Recorded propellers at 20 dB, the wall at `distance_m` with its normal turned
+    /// `azimuth_deg` right (elevation 0): the scene of the CLI's array tests.
+    pub fn turned(
+        geometry: &'static str,
+        distance_m: f64,
+        azimuth_deg: f64,
+        duration_s: f64,
+        seed: u64,
+    ) -> Self {
+        Self {
+            geometry,
+            source: "recorded",
+            condition: "snr20",
+            distance_m,
+            azimuth_deg,
+            elevation_deg: 0.0,
+            duration_s,
+            seed,
+        }
+    }
+
     /// The true wall normal (body FRD unit vector).
     pub fn normal(&self) -> [f64; 3] {
         direction(self.azimuth_deg.to_radians(), self.elevation_deg.to_radians())
