@@ -18,7 +18,7 @@ use crate::cli::CliError;
 pub const CSV_HEADER: &str = "time_s,distance_m,delay_s,quality";
 /// Columns a microphone array (more than two mics, `--geometry` with 3..=8 `mics`) appends to
 /// [`CSV_HEADER`]: the wall normal's azimuth (+ right) and elevation (+ up) in the body frame and
-/// one standard deviation of each, in degrees (README, "estimate output").
+/// one standard deviation of each, in degrees (documented in README.md beside the CSV header).
 pub const CSV_ANGLE_COLUMNS: &str =
     "azimuth_deg,elevation_deg,azimuth_sigma_deg,elevation_sigma_deg";
 
