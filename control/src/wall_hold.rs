@@ -39,6 +39,8 @@ pub struct WallHoldController {
     config: ControllerConfig,
     /// `config.sensor_latency_s`, converted once.
     sensor_latency: Duration,
+    /// `config.estimate_stale_s`, converted once: how old the range guard's readings may be.
+    range_max_age: Duration,
     engagement: Engagement,
     target: Option<Target>,
     status: Option<VehicleStatus>,
@@ -56,6 +58,7 @@ impl WallHoldController {
         config.validate()?;
         Ok(WallHoldController {
             sensor_latency: duration_from_secs_f64(config.sensor_latency_s),
+            range_max_age: duration_from_secs_f64(config.estimate_stale_s),
             engagement: Engagement::new(),
             target: None,
             status: None,
@@ -192,7 +195,9 @@ impl WallHoldController {
             wall_known: !tracking || self.wall.filtered_wall_m(now).is_some(),
         });
         if let Some(reason) = hold_reason {
-            let point_m = self.safety.hold_point_m(now, reason, forward_now, &mut self.events);
+            let range_wall_m = self.wall.range_wall_m(now, self.range_max_age);
+            let point_m =
+                self.safety.hold_point_m(now, reason, forward_now, range_wall_m, &mut self.events);
             self.tracking.reset_reference();
             return Some(self.finish(now, axis, point_m, forward_now, 0.0, Some(reason)));
         }
@@ -239,7 +244,10 @@ impl WallHoldController {
         self.safety.clamp_target(now, target, &mut self.events)
     }
 
-    /// The safety layer's limits, then the output conversion.
+    /// The safety layer's limits, then the output conversion. The minimum distance is kept from
+    /// the nearer of the wall the estimate believes and the one the newest readings show in the
+    /// current frame (the range guard), so a position estimate that jumps towards the wall's side
+    /// cannot carry a command inside it before the wall filter has caught up.
     fn finish(
         &mut self,
         now: Instant,
@@ -249,7 +257,11 @@ impl WallHoldController {
         feedforward_m_s: f64,
         hold: Option<HoldReason>,
     ) -> Setpoint {
-        let safe_wall_m = self.wall.safe_wall_m(now);
+        let range_wall_m = self.wall.range_wall_m(now, self.range_max_age);
+        let safe_wall_m = match (self.wall.safe_wall_m(now), range_wall_m) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
         let (command_m, feedforward_m_s) = self.safety.limit_position(
             now,
             command_m,

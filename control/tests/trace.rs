@@ -1,14 +1,17 @@
 //! A fingerprint of everything the wall-hold controller emits (setpoints bit for bit, events with
 //! their times) over scripted runs of both laws and both outputs, recorded before the controller
 //! was split into parts: a refactor that changes any output bit changes the fingerprint.
+//! Re-recorded once on purpose, for the range guard (holds keep their range in the current frame,
+//! the minimum distance is kept from the newest readings too): of the twelve runs, the faulty ones
+//! and the paper law's honest position run (its re-engagement hold, by the readings' jitter) moved.
 
 use propsonar_control::{
     ControlLaw, ControllerConfig, Instant, LocalPosition, OutputKind, RangeSample, Setpoint,
     SetpointKind, Target, VehicleStatus, WallHoldController,
 };
 
-/// The fingerprint of [`all_runs`] as the unsplit controller produced it.
-const RECORDED_FINGERPRINT: u64 = 14_142_449_583_580_419_306;
+/// The fingerprint of [`all_runs`] (the unsplit controller's was 14_142_449_583_580_419_306).
+const RECORDED_FINGERPRINT: u64 = 10_952_855_135_372_343_320;
 
 /// Control period of the scripted runs (ms).
 const TICK_MS: u64 = 50;

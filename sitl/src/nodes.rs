@@ -174,11 +174,15 @@ impl Node for SensorBank {
     }
 }
 
-/// What the world does to the vehicle: gusts and a pilot taking over.
+/// What the world does to the vehicle: gusts, its position estimate moving, a pilot taking over.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Disturbances {
     /// Gusts towards the wall: (start_s, duration_s, acceleration m/s^2 along north).
     pub gusts: Vec<(f64, f64, f64)>,
+    /// The autopilot's position estimate moves away from the truth: (start_s, duration_s, north
+    /// m), evenly over the duration (PX4 SIH's GPS-based EKF wandered 0.3 m and jumped 0.65 m in
+    /// 2 s). A position target held in that frame moves with it, by minus this, truly.
+    pub estimate_shifts: Vec<(f64, f64, f64)>,
     /// The pilot switches to position hold at this time (s).
     pub pilot_takeover_s: Option<f64>,
 }
@@ -186,6 +190,14 @@ pub struct Disturbances {
 impl Disturbances {
     fn gust_m_s2(&self, t_s: f64) -> f64 {
         self.gusts.iter().filter(|&&(a, d, _)| t_s >= a && t_s < a + d).map(|&(_, _, g)| g).sum()
+    }
+
+    /// How far the estimate has moved north by `t_s` (m).
+    fn estimate_shift_m(&self, t_s: f64) -> f64 {
+        self.estimate_shifts
+            .iter()
+            .map(|&(a, d, m)| m * ((t_s - a) / d.max(f64::MIN_POSITIVE)).clamp(0.0, 1.0))
+            .sum()
     }
 }
 
@@ -199,6 +211,8 @@ pub struct SitlNode {
     pub disturbances: Disturbances,
     truth: WallTruth,
     taken_over: bool,
+    /// The estimate shift applied so far (m north).
+    estimate_shifted_m: f64,
     min_true_m: f64,
     min_commanded_true_m: f64,
     system_id: u8,
@@ -219,6 +233,7 @@ impl SitlNode {
             disturbances: Disturbances::default(),
             truth,
             taken_over: false,
+            estimate_shifted_m: 0.0,
             min_true_m: f64::INFINITY,
             min_commanded_true_m: f64::INFINITY,
             system_id,
@@ -265,6 +280,9 @@ impl SitlNode {
             }
         }
         ap.vehicle_mut().set_gust([self.disturbances.gust_m_s2(now_s), 0.0, 0.0]);
+        let shift_m = self.disturbances.estimate_shift_m(now_s);
+        ap.vehicle_mut().shift_estimate([shift_m - self.estimate_shifted_m, 0.0, 0.0]);
+        self.estimate_shifted_m = shift_m;
         if let Guidance::Position { target_ned_m } = ap.vehicle().guidance() {
             let error_north = ap.vehicle().ekf_error_m()[0];
             self.min_commanded_true_m =

@@ -111,6 +111,14 @@ impl Vehicle {
         self.gust_ned_m_s2 = gust_ned_m_s2;
     }
 
+    /// Moves the estimated position by `delta_ned_m` from the true one (fault injection: an EKF
+    /// reset or wander); the vehicle itself does not move.
+    pub fn shift_estimate(&mut self, delta_ned_m: [f64; 3]) {
+        for (b, d) in self.ekf_bias_m.iter_mut().zip(delta_ned_m) {
+            *b += d;
+        }
+    }
+
     /// The offset of the estimated position from the true one (m).
     pub fn ekf_error_m(&self) -> [f64; 3] {
         self.ekf_bias_m

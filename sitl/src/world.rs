@@ -74,6 +74,9 @@ pub struct ExtraFaults {
     pub streams_on_request: bool,
     /// Gusts towards the wall: (start_s, duration_s, acceleration m/s^2 along north).
     pub gusts: Vec<(f64, f64, f64)>,
+    /// The autopilot's position estimate moves: (start_s, duration_s, north m), see
+    /// [`Disturbances::estimate_shifts`].
+    pub estimate_shifts: Vec<(f64, f64, f64)>,
     /// The companion is told to stop (SIGINT / SIGTERM) at this time.
     pub abort_s: Option<f64>,
     /// Another vehicle's autopilot (sysid 2) heartbeats from the start, before ours.
@@ -283,6 +286,7 @@ pub fn run_world_with(
     let autopilot = MockAutopilot::new(config.flavour, SYSTEM_ID, vehicle).with_streams(policy);
     let disturbances = Disturbances {
         gusts: extra.gusts.clone(),
+        estimate_shifts: extra.estimate_shifts.clone(),
         pilot_takeover_s: config.faults.pilot_takeover_s,
     };
     let mut sitl = SitlNode::new(autopilot, Vec::new(), config.wall_north_m, SYSTEM_ID)
@@ -577,6 +581,46 @@ mod tests {
         let spoofed = forged_ramp((SYSTEM_ID, RANGEFINDER_COMPONENT_ID));
         let r = run_world_with(&cfg, &spoofed, None, |_| {}).expect("run");
         assert!(r.min_true_distance_m < 0.25, "without the check: {}", r.min_true_distance_m);
+    }
+
+    /// PX4 SIH's position estimate, seen on the real SITL: a slow wander (0.3 m over 20 s) and a
+    /// 0.65 m jump in 2 s. Before the range guard, a point held in that frame truly went to 73 mm
+    /// (the minimum is 80 mm). `sign` -1: the estimate moves away from the wall, so a point held in its frame truly
+    /// moves into the wall; +1 the other way.
+    fn wandering_estimate(sign: f64) -> [ExtraFaults; 2] {
+        let shifts = |s: Vec<(f64, f64, f64)>| ExtraFaults {
+            estimate_shifts: s.into_iter().map(|(a, d, m)| (a, d, sign * m)).collect(),
+            ..ExtraFaults::default()
+        };
+        [shifts(vec![(4.0, 20.0, 0.3)]), shifts(vec![(7.0, 2.0, 0.65)])]
+    }
+
+    #[test]
+    fn a_position_estimate_that_wanders_or_jumps_never_carries_the_vehicle_inside_the_minimum() {
+        let min = ControllerConfig::default().min_distance_m;
+        for flavour in [Flavour::ArduPilot, Flavour::Px4] {
+            for law in [ControlLaw::Tracking, ControlLaw::Paper] {
+                for sign in [-1.0, 1.0] {
+                    for (k, extra) in wandering_estimate(sign).iter().enumerate() {
+                        let what = format!("{flavour} {law:?} sign {sign} case {k}");
+                        let cfg =
+                            WorldConfig { mission: hold_at(0.12, 20.0), ..config(flavour, law) };
+                        let r = run_world_with(&cfg, extra, None, |_| {}).expect("run");
+                        assert!(r.min_true_distance_m > min, "{what}: {}", r.min_true_distance_m);
+                        // a target in a frame that moves 0.33 m/s is off by that motion over the
+                        // age of the reading it came from and of the setpoint the autopilot still
+                        // flies (about 80 ms here: 3 cm); the vehicle itself stays outside
+                        let slack_m = if k == 1 { 0.03 } else { 0.0 };
+                        assert!(
+                            r.min_commanded_true_distance_m > min - slack_m,
+                            "{what}: commanded {}",
+                            r.min_commanded_true_distance_m
+                        );
+                        assert_eq!(r.runner_state, RunnerState::Finished, "{what}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

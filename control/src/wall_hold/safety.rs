@@ -1,5 +1,11 @@
 //! The safety layer every setpoint passes through: when to hold (and where), the target clamp,
 //! and the minimum-distance, step and speed limits, each raising its event once per episode.
+//!
+//! A hold is never only a position in the odometry's frame: a frame that jumps or wanders (a
+//! GPS-based EKF) moves a held point with it, into the wall. Where the range is fresh a hold also
+//! keeps the range it began at (never less than the minimum distance) against the wall the newest
+//! readings put in the current frame, and the nearer-to-safety of the two wins: the vehicle backs
+//! off when the range says it closed in, and never moves towards the wall on the range's word.
 
 use propsonar_time::{duration_from_secs_f64, Duration, Instant};
 
@@ -22,6 +28,16 @@ pub(crate) struct HoldInputs {
     pub(crate) wall_known: bool,
 }
 
+/// A hold in force: why, the forward coordinate it holds, and the wall distance it keeps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Hold {
+    reason: HoldReason,
+    point_m: f64,
+    /// The range the hold keeps (m): the range when it began (or when the first fresh one came),
+    /// never below the minimum distance.
+    distance_m: Option<f64>,
+}
+
 /// Limits, the current hold, and which clamps are active (their events fire on entry only).
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct SafetyLayer {
@@ -30,8 +46,8 @@ pub(crate) struct SafetyLayer {
     max_speed_m_s: f64,
     estimate_stale: Duration,
     position_stale: Duration,
-    /// The hold in force and the forward coordinate it holds.
-    hold: Option<(HoldReason, f64)>,
+    /// The hold in force.
+    hold: Option<Hold>,
     /// A hold began or ended since the last setpoint (the paper law sends one then).
     hold_changed: bool,
     clamped_min_distance: bool,
@@ -76,30 +92,38 @@ impl SafetyLayer {
     }
 
     /// Holds for `reason`: the point held is where the vehicle was when the hold began (a change
-    /// of reason keeps it), never nearer the wall than the vehicle is now.
+    /// of reason keeps it), never nearer the wall than the vehicle is now, and, where the newest
+    /// readings put the wall at `range_wall_m` in the current frame, never nearer than the range
+    /// the hold keeps (see the module comment).
     pub(crate) fn hold_point_m(
         &mut self,
         now: Instant,
         reason: HoldReason,
         forward_now_m: f64,
+        range_wall_m: Option<f64>,
         events: &mut EventQueue,
     ) -> f64 {
-        let hold_point_m = match self.hold {
-            Some((old, point)) => {
-                if old != reason {
+        let hold = match self.hold.as_mut() {
+            Some(hold) => {
+                if hold.reason != reason {
                     events.push(now, ControlEvent::HoldEntered(reason));
-                    self.hold = Some((reason, point));
+                    hold.reason = reason;
                 }
-                point
+                hold
             }
             None => {
                 events.push(now, ControlEvent::HoldEntered(reason));
-                self.hold = Some((reason, forward_now_m));
                 self.hold_changed = true;
-                forward_now_m
+                self.hold.insert(Hold { reason, point_m: forward_now_m, distance_m: None })
             }
         };
-        hold_point_m.min(forward_now_m)
+        let mut point_m = hold.point_m.min(forward_now_m);
+        if let Some(wall_m) = range_wall_m {
+            let min_m = self.min_distance_m;
+            let keep_m = *hold.distance_m.get_or_insert((wall_m - forward_now_m).max(min_m));
+            point_m = point_m.min(wall_m - keep_m);
+        }
+        point_m
     }
 
     /// Ends a hold in force; `true` when one ended (the laws restart from the vehicle).
@@ -261,10 +285,10 @@ mod tests {
         let mut s = SafetyLayer::new(&ControllerConfig::default());
         let mut events = EventQueue::default();
         let now = Instant::ZERO;
-        assert_eq!(s.hold_point_m(now, HoldReason::NoEstimate, 1.0, &mut events), 1.0);
+        assert_eq!(s.hold_point_m(now, HoldReason::NoEstimate, 1.0, None, &mut events), 1.0);
         assert!(s.hold_changed());
-        assert_eq!(s.hold_point_m(now, HoldReason::EstimateStale, 1.2, &mut events), 1.0);
-        assert_eq!(s.hold_point_m(now, HoldReason::EstimateStale, 0.9, &mut events), 0.9);
+        assert_eq!(s.hold_point_m(now, HoldReason::EstimateStale, 1.2, None, &mut events), 1.0);
+        assert_eq!(s.hold_point_m(now, HoldReason::EstimateStale, 0.9, None, &mut events), 0.9);
         assert!(s.exit_hold(now, &mut events));
         assert!(!s.exit_hold(now, &mut events));
         assert_eq!(
@@ -275,6 +299,38 @@ mod tests {
                 ControlEvent::HoldExited,
             ]
         );
+    }
+
+    #[test]
+    fn a_hold_keeps_its_range_when_the_frame_moves_and_never_closes_in_on_the_range_s_word() {
+        let config = ControllerConfig::default();
+        let min_m = config.min_distance_m;
+        let mut s = SafetyLayer::new(&config);
+        let mut events = EventQueue::default();
+        let now = Instant::ZERO;
+        let implausible = HoldReason::SensorImplausible;
+        // the hold begins at forward 1.0 with the wall 0.2 m ahead: it keeps 0.2 m
+        assert_eq!(s.hold_point_m(now, implausible, 1.0, Some(1.2), &mut events), 1.0);
+        // the frame jumps 0.3 m: the wall now reads 0.9, the held 1.0 is beyond it, and the
+        // vehicle, truly 5 cm nearer, reads 0.75: the hold backs off to 0.2 m from the wall the
+        // range shows, 5 cm behind the vehicle
+        let p = s.hold_point_m(now, implausible, 0.75, Some(0.9), &mut events);
+        assert!((p - 0.7).abs() < 1e-12, "{p}");
+        // the range says the wall is farther (a forger, or the frame moving the other way): the
+        // held point does not move towards it
+        assert_eq!(s.hold_point_m(now, implausible, 1.0, Some(2.0), &mut events), 1.0);
+        // without a fresh range it holds the point as before
+        assert_eq!(s.hold_point_m(now, implausible, 1.0, None, &mut events), 1.0);
+        // a hold that begins inside the minimum distance backs off to it
+        let mut s = SafetyLayer::new(&config);
+        let p = s.hold_point_m(now, implausible, 1.0, Some(1.05), &mut events);
+        assert!((p - (1.05 - min_m)).abs() < 1e-12, "{p}");
+        // a hold begun with no range keeps the first fresh range it gets
+        let mut s = SafetyLayer::new(&config);
+        assert_eq!(s.hold_point_m(now, HoldReason::NoEstimate, 1.0, None, &mut events), 1.0);
+        assert_eq!(s.hold_point_m(now, HoldReason::NoEstimate, 1.0, Some(1.3), &mut events), 1.0);
+        let p = s.hold_point_m(now, HoldReason::NoEstimate, 1.0, Some(1.2), &mut events);
+        assert!((p - 0.9).abs() < 1e-12, "{p}");
     }
 
     #[test]

@@ -1,7 +1,11 @@
 //! What the controller believes about the wall: range estimates accepted or rejected (quality,
-//! the wall filter's gate), the last accepted one, and the latched plausibility verdict.
+//! the wall filter's gate), the last accepted one, the latched plausibility verdict, and the wall
+//! the latest readings put in the current frame whether the gate took them or not (the range
+//! guard: `range_wall_m`).
 
-use propsonar_time::Instant;
+use std::collections::VecDeque;
+
+use propsonar_time::{Duration, Instant};
 
 use crate::config::ControllerConfig;
 use crate::events::{ControlEvent, EventQueue, RejectReason};
@@ -13,6 +17,11 @@ use propsonar_time::duration_from_secs_f64;
 /// Smallest measurement std the wall filter will believe (m): 1 mm, the DISTANCE_SENSOR cm field's
 /// resolution is coarser than this anyway.
 const MIN_MEASUREMENT_STD_M: f64 = 0.001;
+
+/// Readings the range guard looks at: the wall it believes is the median of these many newest
+/// readings, so one confident outlier (near or far) cannot move it, while a real approach is acted
+/// on one reading late.
+const RANGE_GUARD_READINGS: usize = 3;
 
 /// Latest accepted range measurement, as used by the safety layer and the paper law.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,6 +62,9 @@ pub(crate) struct WallEstimate {
     plausibility: PlausibilityMonitor,
     implausible: Option<Implausible>,
     accepted: Option<AcceptedRange>,
+    /// The newest readings as wall coordinates (time, forward at the reading + distance), gated
+    /// or not: the frame the odometry is in right now, whatever it was when the filter learnt.
+    recent_walls: VecDeque<(Instant, f64)>,
 }
 
 impl WallEstimate {
@@ -80,6 +92,7 @@ impl WallEstimate {
             plausibility,
             implausible: None,
             accepted: None,
+            recent_walls: VecDeque::with_capacity(RANGE_GUARD_READINGS),
         }
     }
 
@@ -89,6 +102,7 @@ impl WallEstimate {
         self.filter.reset();
         self.plausibility.reset();
         self.accepted = None;
+        self.recent_walls.clear();
     }
 
     /// One estimate: rejected when not finite, of low quality, or (tracking) an outlier or
@@ -115,6 +129,10 @@ impl WallEstimate {
         }
         let mut reacquired = false;
         if let Some(forward_m) = context.forward_m {
+            if self.recent_walls.len() == RANGE_GUARD_READINGS {
+                self.recent_walls.pop_front();
+            }
+            self.recent_walls.push_back((now, forward_m + sample.distance_m));
             // The wall filter runs for both laws: the tracking law flies on it, and its gate keeps
             // outliers out of the plausibility window either way.
             let std_m = self.measurement_std_m.max(MIN_MEASUREMENT_STD_M);
@@ -201,6 +219,24 @@ impl WallEstimate {
             (Some(a), Some(b)) => Some(a.min(b)),
             (a, b) => a.or(b),
         }
+    }
+
+    /// The wall the newest readings say is there, in the odometry's frame of now: the median of
+    /// the last [`RANGE_GUARD_READINGS`] readings (gate-rejected ones and those after an
+    /// implausible verdict included), when all of them are younger than `max_age`. The wall filter
+    /// learns slowly and an implausible verdict stops trusting it; this follows the frame at the
+    /// readings' pace, so a position estimate that jumps or wanders moves it with the vehicle's own
+    /// estimate, and a command relative to it is a command relative to the range.
+    pub(crate) fn range_wall_m(&self, now: Instant, max_age: Duration) -> Option<f64> {
+        if self.recent_walls.len() < RANGE_GUARD_READINGS
+            || self.recent_walls.iter().any(|&(t, _)| now - t > max_age)
+        {
+            return None;
+        }
+        let mut walls = [0.0; RANGE_GUARD_READINGS];
+        walls.iter_mut().zip(&self.recent_walls).for_each(|(w, &(_, wall_m))| *w = wall_m);
+        walls.sort_by(f64::total_cmp);
+        Some(walls[RANGE_GUARD_READINGS / 2])
     }
 
     /// The wall the setpoint's commanded distance is reported against: the one the law flies on
