@@ -1,17 +1,25 @@
 #!/usr/bin/env bash
 # The real autopilots end to end (scripts/real-sitl.sh): ArduCopter and PX4 SIH SITL from
 # ARDUPILOT_DIR / PX4_DIR (default ../shared/sitl beside the repo) flying the short square
-# (examples/missions/sitl-square.toml) with `propsonar sitl --sensor-only` and `propsonar mission`,
-# checked against issue #13's limits (tests/real_sitl/report.py --strict). Where a SITL is absent
-# it is skipped, saying so. A few minutes: both SITLs run in real time, one after the other.
-# Runs the propsonar binary `cargo test --workspace` built (as 40-peers does: nothing compiles).
-# Meant to become scripts/checks/45-real-sitl.sh (host lane, after 20-cargo-test and 40-peers)
-# once both autopilots are green: today PX4 SIH is not (docs/results/real-sitl.md), so
-# REAL_SITL_FLAVOURS=ardupilot runs ArduCopter alone.
+# (examples/missions/sitl-square.toml) with `propsonar sitl --sensor-only` and `propsonar mission`
+# (PX4 on the simulator's truth as external vision, tests/real_sitl/mocap.py), checked against
+# issue #13's limits (tests/real_sitl/report.py --strict). Where a SITL is absent it is skipped,
+# saying so; where pymavlink is missing the whole tier is. About 2 minutes per autopilot: the
+# SITLs run in real time, one after the other. Runs the propsonar binary `cargo test --workspace`
+# built (as 40-peers does: nothing compiles after 20-cargo-test). Writes only under
+# target/real-sitl/.
+# CI flies ArduCopter only (REAL_SITL_FLAVOURS defaults to "ardupilot" here): PX4 SIH is not green
+# yet (docs/results/real-sitl.md: its hover sways 0.2-0.5 m even on external vision, and the
+# controller's plausibility test trips). REAL_SITL_FLAVOURS="ardupilot px4" flies both.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+export REAL_SITL_FLAVOURS="${REAL_SITL_FLAVOURS:-ardupilot}"
+cd "$(dirname "$0")/../.."
+if ! python3 -c "import pymavlink" 2>/dev/null; then
+    echo "45-real-sitl: skip: pymavlink is not installed (scripts/install-deps.sh --rest installs it)"
+    exit 0
+fi
 target_dir="${CARGO_TARGET_DIR:-$PWD/target}"
 cargo test --workspace --no-run --quiet
 export PROPSONAR_BIN="$target_dir/debug/propsonar"
-test -x "$PROPSONAR_BIN" || { echo "real-sitl-ci: $PROPSONAR_BIN was not built by cargo test" >&2; exit 1; }
+test -x "$PROPSONAR_BIN" || { echo "45-real-sitl: $PROPSONAR_BIN was not built by cargo test" >&2; exit 1; }
 bash scripts/real-sitl.sh

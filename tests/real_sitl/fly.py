@@ -30,6 +30,17 @@ SHARED_SITL = REPO.parent / "shared" / "sitl"
 TAKEOFF_ALT_M = 1.5
 MSG_INTERVAL_US = 20_000  # 50 Hz for the observer's own streams
 ARM_TIMEOUT_S = 120  # pre-arm checks (EKF, rangefinder data) may take this long to pass
+# PX4 SIH flies on external vision from the simulator's truth (tests/real_sitl/mocap.py), as an
+# indoor vehicle flies on motion capture or VIO: on SIH's simulated GPS its EKF2 position wanders
+# tens of centimetres, and a wall hold needs a position estimate that does not (README, PX4 setup).
+PX4_EXTERNAL_VISION = {
+    "EKF2_EV_CTRL": "7",     # fuse external vision horizontal and vertical position, velocity
+    "EKF2_HGT_REF": "3",     # height reference: vision
+    "EKF2_GPS_CTRL": "0",    # no GPS fusion (the origin comes from SET_GPS_GLOBAL_ORIGIN)
+    "EKF2_EVP_NOISE": "0.01",  # the rig's position noise is 1 mm; 0.01 m is the smallest allowed
+}
+# PX4's MAVLink instance that streams the true state to the mocap rig, and the rig's port.
+PX4_MOCAP_LINK_PORT, MOCAP_PORT = 19460, 19420
 
 
 def ardupilot_dir() -> Path:
@@ -295,6 +306,32 @@ def stop_all(procs, flavour: str, work: Path):
                        capture_output=True)
 
 
+def px4_start(work: Path, out: Path, procs: list):
+    """PX4 SIH on external vision (PX4_EXTERNAL_VISION, the mocap rig started beside it), the
+    onboard link at a rate that carries position at tens of Hz; returns the pilot's connection."""
+    px4 = px4_build(work)
+    env = dict(os.environ, PX4_SYS_AUTOSTART="10040", PX4_SIM_MODEL="sihsim_quadx",
+               PX4_SIMULATOR="sihsim", HEADLESS="1",
+               **{f"PX4_PARAM_{k}": v for k, v in PX4_EXTERNAL_VISION.items()})
+    procs.append(Proc([px4 / "bin/px4", "-d", "-w", work, px4 / "etc"], out / "autopilot.log",
+                      work, env=env))
+    pilot = connect("udpin:127.0.0.1:14550", 60)
+    # The README's PX4 setup: the onboard link (14280 -> 14030) at a rate that carries
+    # position at tens of Hz (its default is 4 kB/s).
+    for cmd in (["stop", "-u", "14280"],
+                ["start", "-x", "-u", "14280", "-r", "400000", "-f", "-m", "onboard",
+                 "-o", "14030"],
+                # the mocap rig: SIH's true state out on a link of its own, vision back in
+                ["start", "-x", "-u", str(PX4_MOCAP_LINK_PORT), "-r", "400000", "-m", "custom",
+                 "-o", str(MOCAP_PORT)],
+                ["stream", "-r", "50", "-s", "HIL_STATE_QUATERNION", "-u",
+                 str(PX4_MOCAP_LINK_PORT)]):
+        subprocess.run([px4 / "bin/px4-mavlink", *cmd], cwd=work, timeout=10, capture_output=True)
+    procs.append(Proc([sys.executable, REPO / "tests/real_sitl/mocap.py", "--port",
+                       str(MOCAP_PORT)], out / "mocap.log", work))
+    return pilot
+
+
 def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     work = out / "work"
@@ -324,19 +361,7 @@ def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
             mission_links = ["--link", "tcp-client:127.0.0.1:5763"]
             takeoff = ardupilot_takeoff
         else:
-            px4 = px4_build(work)
-            env = dict(os.environ, PX4_SYS_AUTOSTART="10040", PX4_SIM_MODEL="sihsim_quadx",
-                       PX4_SIMULATOR="sihsim", HEADLESS="1")
-            procs.append(Proc([px4 / "bin/px4", "-d", "-w", work, px4 / "etc"],
-                              out / "autopilot.log", work, env=env))
-            pilot = connect("udpin:127.0.0.1:14550", 60)
-            # The README's PX4 setup: the onboard link (14280 -> 14030) at a rate that carries
-            # position at tens of Hz (its default is 4 kB/s).
-            for cmd in (["stop", "-u", "14280"],
-                        ["start", "-x", "-u", "14280", "-r", "400000", "-f", "-m", "onboard",
-                         "-o", "14030"]):
-                subprocess.run([px4 / "bin/px4-mavlink", *cmd], cwd=work, timeout=10,
-                               capture_output=True)
+            pilot = px4_start(work, out, procs)
             sensor_links = ["--link", "udp-server:127.0.0.1:14030",
                             "--link", "udp-server:127.0.0.1:19410"]
             mission_links = ["--link", "udp-server:127.0.0.1:14540"]

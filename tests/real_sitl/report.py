@@ -112,7 +112,10 @@ def main():
              "autopilot, then tests/real_sitl/report.py). The mission is "
              "examples/missions/sitl-square.toml; the sensor is `propsonar sitl --sensor-only` "
              "following the SITL's true state; the vehicle takes off under the test's control and "
-             "`propsonar mission --no-arm` flies the square through GUIDED / OFFBOARD.", ""]
+             "`propsonar mission --no-arm` flies the square through GUIDED / OFFBOARD. PX4 SIH "
+             "flies on the simulator's truth as external vision (tests/real_sitl/mocap.py, "
+             "EKF2_EV_CTRL 7, GPS off), as an indoor vehicle on motion capture; its mocap.log "
+             "says how far EKF2's estimate stayed from that truth.", ""]
     failed = 0
     for run in args.runs:
         if not (run / "summary.json").exists():

@@ -134,12 +134,8 @@ def run_flavour(flavour: str, out: Path) -> dict:
             m = fly.connect("tcp:127.0.0.1:5760", 60)
             truth = [m]
         else:
-            px4 = fly.px4_build(work)
-            env = dict(fly.os.environ, PX4_SYS_AUTOSTART="10040", PX4_SIM_MODEL="sihsim_quadx",
-                       PX4_SIMULATOR="sihsim", HEADLESS="1")
-            procs.append(fly.Proc([px4 / "bin/px4", "-d", "-w", work, px4 / "etc"],
-                                  work / "autopilot.log", work, env=env))
-            m = fly.connect("udpin:127.0.0.1:14550", 60)
+            # on external vision, as the tier flies (fly.PX4_EXTERNAL_VISION)
+            m = fly.px4_start(work, work, procs)
             # SIH's true state on its display link
             truth = [mavutil.mavlink_connection("udpin:127.0.0.1:19410", source_system=255,
                                                 source_component=191)]
