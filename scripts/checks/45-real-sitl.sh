@@ -9,8 +9,8 @@
 # built (as 40-peers does: nothing compiles after 20-cargo-test). Writes only under
 # target/real-sitl/.
 # CI flies ArduCopter only (REAL_SITL_FLAVOURS defaults to "ardupilot" here): PX4 SIH is not green
-# yet (docs/results/real-sitl.md: its hover sways 0.2-0.5 m even on external vision, and the
-# controller's plausibility test trips). REAL_SITL_FLAVOURS="ardupilot px4" flies both.
+# yet (docs/results/real-sitl.md: on external vision its estimate stays within about 13 mm of
+# the truth, but in OFFBOARD it sways 0.1-0.3 m around a steady position target). REAL_SITL_FLAVOURS="ardupilot px4" flies both.
 set -euo pipefail
 export REAL_SITL_FLAVOURS="${REAL_SITL_FLAVOURS:-ardupilot}"
 cd "$(dirname "$0")/../.."

@@ -38,6 +38,12 @@ PX4_EXTERNAL_VISION = {
     "EKF2_HGT_REF": "3",     # height reference: vision
     "EKF2_GPS_CTRL": "0",    # no GPS fusion (the origin comes from SET_GPS_GLOBAL_ORIGIN)
     "EKF2_EVP_NOISE": "0.01",  # the rig's position noise is 1 mm; 0.01 m is the smallest allowed
+    # EKF2's output follows its delayed-horizon state with these time constants (0.25 s by
+    # default): on SIH its estimate then lagged the truth by 0.25-0.3 s (median error 30 mm, the
+    # hover swaying +-0.2 m); at 0.1 s and a 40 ms horizon the lag is about 0.12 s (13 mm)
+    "EKF2_TAU_POS": "0.1",
+    "EKF2_TAU_VEL": "0.1",
+    "EKF2_DELAY_MAX": "40",
 }
 # PX4's MAVLink instance that streams the true state to the mocap rig, and the rig's port.
 PX4_MOCAP_LINK_PORT, MOCAP_PORT = 19460, 19420

@@ -4,18 +4,20 @@ PX4 SIH's EKF2 runs on simulated GPS by default, and its local position wanders 
 centimetres in a hover (0.65 m in 2 s once). A wall hold at centimetres needs a position estimate
 that does not wander: indoors, a real vehicle gets it from motion capture or VIO. This process is
 that rig: it reads SIH's true state (HIL_STATE_QUATERNION, on a MAVLink instance of its own) and
-sends it back as ODOMETRY (frame LOCAL_NED, estimator VISION, 1 mm of noise) with the local frame's
-origin as SET_GPS_GLOBAL_ORIGIN, for EKF2 with EKF2_EV_CTRL 3 (horizontal and vertical position),
-EKF2_HGT_REF 3 (vision) and EKF2_GPS_CTRL 0 (see fly.py's PX4_EXTERNAL_VISION).
+sends it back as ODOMETRY (frame LOCAL_NED, estimator VISION; position with 1 mm of noise, the
+true velocity in the body frame) with the local frame's origin as SET_GPS_GLOBAL_ORIGIN, for EKF2
+with EKF2_EV_CTRL 7 (position and velocity), EKF2_HGT_REF 3 (vision) and EKF2_GPS_CTRL 0 (see
+fly.py's PX4_EXTERNAL_VISION).
 
 The local frame is north/east/down from the first true fix, on the equirectangular projection
 `propsonar sitl --sensor-only` also uses (sitl/src/true_state.rs), so both place the truth alike.
 
 It also asks the same link for LOCAL_POSITION_NED and reports, every 10 s, how far EKF2's
-north/east estimate is from the truth it was given (the largest error over the last 10 s, with the
-truth 20 ms old at most).
+north/east estimate is from the truth it was given (largest, mean and median error over the last
+10 s, against a truth 20 ms old at most); MOCAP_DUMP=FILE writes every estimate and true fix with
+its arrival time, for a lag analysis.
 
-Usage: mocap.py --port LOCAL (PX4's instance sends to it) ; runs until killed.
+Usage: mocap.py --port LOCAL (PX4's instance sends to it); runs until killed (SIGINT is quiet).
 """
 
 import argparse
@@ -123,4 +125,7 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except KeyboardInterrupt:
+        pass
