@@ -44,6 +44,10 @@ PX4_EXTERNAL_VISION = {
     "EKF2_TAU_POS": "0.1",
     "EKF2_TAU_VEL": "0.1",
     "EKF2_DELAY_MAX": "40",
+    # SIH's hover on those still swayed 0.13-0.35 m over 25 s in AUTO.LOITER (0.8-1.4 m on GPS);
+    # a stiffer velocity loop (defaults 1.8 and 0.4) brings it to 0.11-0.14 m
+    "MPC_XY_VEL_P_ACC": "3.0",
+    "MPC_XY_VEL_I_ACC": "2.0",
 }
 # PX4's MAVLink instance that streams the true state to the mocap rig, and the rig's port.
 PX4_MOCAP_LINK_PORT, MOCAP_PORT = 19460, 19420
