@@ -30,6 +30,27 @@ SHARED_SITL = REPO.parent / "shared" / "sitl"
 TAKEOFF_ALT_M = 1.5
 MSG_INTERVAL_US = 20_000  # 50 Hz for the observer's own streams
 ARM_TIMEOUT_S = 120  # pre-arm checks (EKF, rangefinder data) may take this long to pass
+# PX4 SIH flies on external vision from the simulator's truth (tests/real_sitl/mocap.py), as an
+# indoor vehicle flies on motion capture or VIO: on SIH's simulated GPS its EKF2 position wanders
+# tens of centimetres, and a wall hold needs a position estimate that does not (README, PX4 setup).
+PX4_EXTERNAL_VISION = {
+    "EKF2_EV_CTRL": "7",     # fuse external vision horizontal and vertical position, velocity
+    "EKF2_HGT_REF": "3",     # height reference: vision
+    "EKF2_GPS_CTRL": "0",    # no GPS fusion (the origin comes from SET_GPS_GLOBAL_ORIGIN)
+    "EKF2_EVP_NOISE": "0.01",  # the rig's position noise is 1 mm; 0.01 m is the smallest allowed
+    # EKF2's output follows its delayed-horizon state with these time constants (0.25 s by
+    # default): on SIH its estimate then lagged the truth by 0.25-0.3 s (median error 30 mm, the
+    # hover swaying +-0.2 m); at 0.1 s and a 40 ms horizon the lag is about 0.12 s (13 mm)
+    "EKF2_TAU_POS": "0.1",
+    "EKF2_TAU_VEL": "0.1",
+    "EKF2_DELAY_MAX": "40",
+    # SIH's hover on those still swayed 0.13-0.35 m over 25 s in AUTO.LOITER (0.8-1.4 m on GPS);
+    # a stiffer velocity loop (defaults 1.8 and 0.4) brings it to 0.11-0.14 m
+    "MPC_XY_VEL_P_ACC": "3.0",
+    "MPC_XY_VEL_I_ACC": "2.0",
+}
+# PX4's MAVLink instance that streams the true state to the mocap rig, and the rig's port.
+PX4_MOCAP_LINK_PORT, MOCAP_PORT = 19460, 19420
 
 
 def ardupilot_dir() -> Path:
@@ -295,6 +316,32 @@ def stop_all(procs, flavour: str, work: Path):
                        capture_output=True)
 
 
+def px4_start(work: Path, out: Path, procs: list):
+    """PX4 SIH on external vision (PX4_EXTERNAL_VISION, the mocap rig started beside it), the
+    onboard link at a rate that carries position at tens of Hz; returns the pilot's connection."""
+    px4 = px4_build(work)
+    env = dict(os.environ, PX4_SYS_AUTOSTART="10040", PX4_SIM_MODEL="sihsim_quadx",
+               PX4_SIMULATOR="sihsim", HEADLESS="1",
+               **{f"PX4_PARAM_{k}": v for k, v in PX4_EXTERNAL_VISION.items()})
+    procs.append(Proc([px4 / "bin/px4", "-d", "-w", work, px4 / "etc"], out / "autopilot.log",
+                      work, env=env))
+    pilot = connect("udpin:127.0.0.1:14550", 60)
+    # The README's PX4 setup: the onboard link (14280 -> 14030) at a rate that carries
+    # position at tens of Hz (its default is 4 kB/s).
+    for cmd in (["stop", "-u", "14280"],
+                ["start", "-x", "-u", "14280", "-r", "400000", "-f", "-m", "onboard",
+                 "-o", "14030"],
+                # the mocap rig: SIH's true state out on a link of its own, vision back in
+                ["start", "-x", "-u", str(PX4_MOCAP_LINK_PORT), "-r", "400000", "-m", "custom",
+                 "-o", str(MOCAP_PORT)],
+                ["stream", "-r", "50", "-s", "HIL_STATE_QUATERNION", "-u",
+                 str(PX4_MOCAP_LINK_PORT)]):
+        subprocess.run([px4 / "bin/px4-mavlink", *cmd], cwd=work, timeout=10, capture_output=True)
+    procs.append(Proc([sys.executable, REPO / "tests/real_sitl/mocap.py", "--port",
+                       str(MOCAP_PORT)], out / "mocap.log", work))
+    return pilot
+
+
 def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     work = out / "work"
@@ -324,19 +371,7 @@ def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
             mission_links = ["--link", "tcp-client:127.0.0.1:5763"]
             takeoff = ardupilot_takeoff
         else:
-            px4 = px4_build(work)
-            env = dict(os.environ, PX4_SYS_AUTOSTART="10040", PX4_SIM_MODEL="sihsim_quadx",
-                       PX4_SIMULATOR="sihsim", HEADLESS="1")
-            procs.append(Proc([px4 / "bin/px4", "-d", "-w", work, px4 / "etc"],
-                              out / "autopilot.log", work, env=env))
-            pilot = connect("udpin:127.0.0.1:14550", 60)
-            # The README's PX4 setup: the onboard link (14280 -> 14030) at a rate that carries
-            # position at tens of Hz (its default is 4 kB/s).
-            for cmd in (["stop", "-u", "14280"],
-                        ["start", "-x", "-u", "14280", "-r", "400000", "-f", "-m", "onboard",
-                         "-o", "14030"]):
-                subprocess.run([px4 / "bin/px4-mavlink", *cmd], cwd=work, timeout=10,
-                               capture_output=True)
+            pilot = px4_start(work, out, procs)
             sensor_links = ["--link", "udp-server:127.0.0.1:14030",
                             "--link", "udp-server:127.0.0.1:19410"]
             mission_links = ["--link", "udp-server:127.0.0.1:14540"]
