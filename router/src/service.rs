@@ -41,6 +41,10 @@ const INTERNAL_INPUT_QUEUE_LEN: usize = 256;
 /// Chunks taken from one link's input queue before the next link gets its turn.
 const INPUT_BURST: usize = 4;
 /// The status line when no interval is configured: effectively never (a year).
+/// At shutdown, input already queued is still routed for at most this long (frames a peer handed
+/// over just before, such as `listen`'s last estimate, are not lost; a flood cannot hold the
+/// shutdown past issue 12's 1 s).
+const FINAL_DRAIN: Duration = Duration::from_millis(250);
 const NO_STATUS_PERIOD: Duration = Duration::from_secs(365 * 24 * 3600);
 
 /// The router task has stopped.
@@ -490,6 +494,26 @@ impl Service {
         worked
     }
 
+    /// Routes what the input queues hold now, round robin, until they are empty or `deadline`
+    /// passes; whether there was any.
+    fn drain_inputs(&mut self, deadline: std::time::Instant) -> bool {
+        let mut any = false;
+        loop {
+            let mut worked = false;
+            for at in 0..self.inputs.len() {
+                let Ok(chunk) = self.inputs[at].rx.try_recv() else { continue };
+                worked = true;
+                let (link, now) = (self.inputs[at].link, self.epoch.instant());
+                self.core.handle_bytes(now, link, &chunk.data, chunk.end_of_input);
+                self.deliver_all();
+            }
+            any |= worked;
+            if !worked || std::time::Instant::now() >= deadline {
+                return any;
+            }
+        }
+    }
+
     /// Runs the core's timers if due; returns when they are next due (tokio time, `None` = never).
     fn timers(&mut self) -> Option<Instant> {
         let now = self.epoch.instant();
@@ -599,6 +623,15 @@ async fn run(
             _ = wake.notified() => {}
             _ = tokio::time::sleep_until(wake_at) => {}
         }
+    }
+    // What peers handed over before the shutdown is still routed (bounded by FINAL_DRAIN): the
+    // input queues, and between rounds what the internal links' tasks still move into them.
+    let deadline = std::time::Instant::now() + FINAL_DRAIN;
+    let mut quiet_rounds = 0;
+    while quiet_rounds < 2 && std::time::Instant::now() < deadline {
+        let worked = shared.lock().map(|mut s| s.drain_inputs(deadline)).unwrap_or(false);
+        quiet_rounds = if worked { 0 } else { quiet_rounds + 1 };
+        tokio::task::yield_now().await;
     }
     let stopped = shared.0.lock();
     if let Ok(mut service) = stopped {

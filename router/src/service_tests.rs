@@ -109,3 +109,22 @@ async fn shutdown_returns_under_a_flood_and_flushes_the_tlog() {
     let (_, first) = reader.next_record().expect("readable").expect("one record");
     assert_eq!(first, beat);
 }
+
+#[tokio::test(start_paused = true)]
+async fn frames_handed_over_just_before_shutdown_are_still_routed() {
+    const FRAMES: u8 = 200;
+    let router = router(None);
+    let mut gcs = router.add_internal_link("gcs").await.expect("router runs");
+    let sensor = router.add_internal_link("sensor").await.expect("router runs");
+    // Queued, none routed yet (the router task has not run since): then the shutdown.
+    for seq in 0..FRAMES {
+        sensor.tx.send(heartbeat(seq, 1, 158)).await.expect("room in the input queue");
+    }
+    drop(sensor);
+    router.shutdown().await;
+    let mut got = Vec::new();
+    while let Some(frame) = gcs.rx.recv().await {
+        got.push(frame[4]);
+    }
+    assert_eq!(got, (0..FRAMES).collect::<Vec<u8>>(), "every frame, in order");
+}
