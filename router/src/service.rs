@@ -437,6 +437,16 @@ impl Service {
                 let _ = reply.send(LinkInput { link, tx, overflow, wake, service });
             }
             Control::Detach(id) => {
+                // What the link handed over before it went is still routed (a link's input queue
+                // holds at most LINK_INPUT_QUEUE_LEN chunks): an internal link's task detaches
+                // right after handing over its last frames, which used to lose them.
+                if let Some(at) = self.inputs.iter().position(|input| input.link == id) {
+                    while let Ok(chunk) = self.inputs[at].rx.try_recv() {
+                        let now = self.epoch.instant();
+                        self.core.handle_bytes(now, id, &chunk.data, chunk.end_of_input);
+                        self.deliver_all();
+                    }
+                }
                 tracing::info!(link = self.core.link_name(id).unwrap_or("?"), id = %id, "link detached");
                 self.core.remove_link(id);
                 self.sinks.remove(&id);

@@ -128,3 +128,25 @@ async fn frames_handed_over_just_before_shutdown_are_still_routed() {
     }
     assert_eq!(got, (0..FRAMES).collect::<Vec<u8>>(), "every frame, in order");
 }
+
+#[tokio::test(start_paused = true)]
+async fn frames_of_a_link_that_goes_away_are_still_routed() {
+    const FRAMES: u8 = 200;
+    let router = router(None);
+    let mut gcs = router.add_internal_link("gcs").await.expect("router runs");
+    let sensor = router.add_internal_link("sensor").await.expect("router runs");
+    for seq in 0..FRAMES {
+        sensor.tx.send(heartbeat(seq, 1, 158)).await.expect("room in the input queue");
+    }
+    // Gone: its task hands over what it holds, then detaches the link.
+    drop(sensor);
+    let mut got = Vec::new();
+    while got.len() < usize::from(FRAMES) {
+        match tokio::time::timeout(Duration::from_secs(1), gcs.rx.recv()).await {
+            Ok(Some(frame)) => got.push(frame[4]),
+            _ => break,
+        }
+    }
+    assert_eq!(got, (0..FRAMES).collect::<Vec<u8>>(), "every frame, in order");
+    router.shutdown().await;
+}
