@@ -110,17 +110,26 @@ async fn shutdown_returns_under_a_flood_and_flushes_the_tlog() {
     assert_eq!(first, beat);
 }
 
-#[tokio::test(start_paused = true)]
-async fn frames_handed_over_just_before_shutdown_are_still_routed() {
-    const FRAMES: u8 = 200;
+/// Frames queued by an internal link that then goes away.
+const FRAMES: u8 = 200;
+
+/// A router whose "sensor" link hands [`FRAMES`] heartbeats over and is dropped, and its "gcs"
+/// link, which should get them all.
+async fn handed_over_then_gone() -> (Router, InternalLink) {
     let router = router(None);
-    let mut gcs = router.add_internal_link("gcs").await.expect("router runs");
+    let gcs = router.add_internal_link("gcs").await.expect("router runs");
     let sensor = router.add_internal_link("sensor").await.expect("router runs");
-    // Queued, none routed yet (the router task has not run since): then the shutdown.
     for seq in 0..FRAMES {
         sensor.tx.send(heartbeat(seq, 1, 158)).await.expect("room in the input queue");
     }
     drop(sensor);
+    (router, gcs)
+}
+
+#[tokio::test(start_paused = true)]
+async fn frames_handed_over_just_before_shutdown_are_still_routed() {
+    // Queued, none routed yet (the router task has not run since): then the shutdown.
+    let (router, mut gcs) = handed_over_then_gone().await;
     router.shutdown().await;
     let mut got = Vec::new();
     while let Some(frame) = gcs.rx.recv().await {
@@ -131,15 +140,8 @@ async fn frames_handed_over_just_before_shutdown_are_still_routed() {
 
 #[tokio::test(start_paused = true)]
 async fn frames_of_a_link_that_goes_away_are_still_routed() {
-    const FRAMES: u8 = 200;
-    let router = router(None);
-    let mut gcs = router.add_internal_link("gcs").await.expect("router runs");
-    let sensor = router.add_internal_link("sensor").await.expect("router runs");
-    for seq in 0..FRAMES {
-        sensor.tx.send(heartbeat(seq, 1, 158)).await.expect("room in the input queue");
-    }
     // Gone: its task hands over what it holds, then detaches the link.
-    drop(sensor);
+    let (router, mut gcs) = handed_over_then_gone().await;
     let mut got = Vec::new();
     while got.len() < usize::from(FRAMES) {
         match tokio::time::timeout(Duration::from_secs(1), gcs.rx.recv()).await {
