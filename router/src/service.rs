@@ -442,9 +442,7 @@ impl Service {
                 // right after handing over its last frames, which used to lose them.
                 if let Some(at) = self.inputs.iter().position(|input| input.link == id) {
                     while let Ok(chunk) = self.inputs[at].rx.try_recv() {
-                        let now = self.epoch.instant();
-                        self.core.handle_bytes(now, id, &chunk.data, chunk.end_of_input);
-                        self.deliver_all();
+                        self.route_chunk(id, &chunk);
                     }
                 }
                 tracing::info!(link = self.core.link_name(id).unwrap_or("?"), id = %id, "link detached");
@@ -490,11 +488,8 @@ impl Service {
             let at = (self.next_input + turn) % count;
             for _ in 0..INPUT_BURST {
                 let Ok(chunk) = self.inputs[at].rx.try_recv() else { break };
-                let link = self.inputs[at].link;
                 worked = true;
-                let now = self.epoch.instant();
-                self.core.handle_bytes(now, link, &chunk.data, chunk.end_of_input);
-                self.deliver_all();
+                self.route_chunk(self.inputs[at].link, &chunk);
                 if *stop.borrow() {
                     return true;
                 }
@@ -513,15 +508,20 @@ impl Service {
             for at in 0..self.inputs.len() {
                 let Ok(chunk) = self.inputs[at].rx.try_recv() else { continue };
                 worked = true;
-                let (link, now) = (self.inputs[at].link, self.epoch.instant());
-                self.core.handle_bytes(now, link, &chunk.data, chunk.end_of_input);
-                self.deliver_all();
+                self.route_chunk(self.inputs[at].link, &chunk);
             }
             any |= worked;
             if !worked || std::time::Instant::now() >= deadline {
                 return any;
             }
         }
+    }
+
+    /// Routes one chunk of a link's input and delivers what the core decided.
+    fn route_chunk(&mut self, link: LinkId, chunk: &Chunk) {
+        let now = self.epoch.instant();
+        self.core.handle_bytes(now, link, &chunk.data, chunk.end_of_input);
+        self.deliver_all();
     }
 
     /// Runs the core's timers if due; returns when they are next due (tokio time, `None` = never).

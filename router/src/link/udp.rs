@@ -72,9 +72,9 @@ struct Server {
 /// The server's peers' addresses by routing link, shared with the task that sends its queue.
 type Addresses = Arc<Mutex<HashMap<LinkId, SocketAddr>>>;
 
-/// A peer's address by its routing link (a poisoned lock still holds a usable map).
-fn address_of(addresses: &Addresses, link: LinkId) -> Option<SocketAddr> {
-    addresses.lock().unwrap_or_else(|poisoned| poisoned.into_inner()).get(&link).copied()
+/// The address map (a poisoned lock still holds a usable map).
+fn lock(addresses: &Addresses) -> std::sync::MutexGuard<'_, HashMap<LinkId, SocketAddr>> {
+    addresses.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
 impl Server {
@@ -122,7 +122,7 @@ impl Server {
         let sink = LinkSink::Datagram { socket: self.socket.clone(), peer, queue: Box::new(queue) };
         let input = self.router.attach(peer_options, sink).await?;
         tracing::info!(link = %self.options.name, %peer, "udp peer joined");
-        self.addresses.lock().unwrap_or_else(|p| p.into_inner()).insert(input.link(), peer);
+        lock(&self.addresses).insert(input.link(), peer);
         self.peers.insert(peer, Peer { input, heard: now });
         Ok(true)
     }
@@ -130,7 +130,7 @@ impl Server {
     /// Removes a peer and its routing link.
     async fn forget(&mut self, peer: SocketAddr) {
         if let Some(gone) = self.peers.remove(&peer) {
-            self.addresses.lock().unwrap_or_else(|p| p.into_inner()).remove(&gone.input.link());
+            lock(&self.addresses).remove(&gone.input.link());
             self.router.detach(gone.input.link()).await;
         }
     }
@@ -217,7 +217,8 @@ pub async fn run_server(
 /// Sends one frame of the server's output queue to its peer (if the peer is still known).
 async fn send_queued(socket: &DatagramSocket, addresses: &Addresses, out: Outbound, link: &str) {
     out.done();
-    if let Some(peer) = address_of(addresses, out.link) {
+    let peer = lock(addresses).get(&out.link).copied();
+    if let Some(peer) = peer {
         if let Err(e) = socket.send_to(&out.frame, peer).await {
             tracing::debug!(link, %peer, "udp send failed: {e}");
         }
