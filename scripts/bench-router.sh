@@ -23,6 +23,25 @@ scanner="$(cargo bench --quiet -p propsonar-dialect --bench scanner -- --warm-up
         # (the "change: time: [-1% ...]" lines of a rerun are not times: skipped)
         if (mult > 0) printf("| %s | %.2f |\n", name, v[3] * mult / 65536)
     }')"
+# The routing core alone (router/benches/router_core.rs): ns per frame with warm and cold caches,
+# and, under callgrind's cache simulator where valgrind is installed, the last-level cache lines
+# one cold frame misses (deterministic: the same on a loaded machine).
+cargo bench --quiet -p propsonar-router --bench router_core --no-run
+core="$(cargo bench --quiet -p propsonar-router --bench router_core)"
+core_misses="valgrind not installed: no simulated cache misses"
+if command -v valgrind > /dev/null; then
+    core_bin="$(ls -t target/release/deps/router_core-* | grep -v '\.d$' | head -1)"
+    callgrind_out="$(mktemp)"
+    ROUTER_CORE_SIMULATED=1 valgrind --tool=callgrind --cache-sim=yes --LL=1048576,16,64 \
+        --toggle-collect='*route_one*' --callgrind-out-file="$callgrind_out" "$core_bin" --bench \
+        > /dev/null 2>&1
+    # 300 cold frames (200 measured plus 100 warming up) and 300 warm ones are collected.
+    core_misses="$(callgrind_annotate --show=Ir,ILmr,DLmr,DLmw "$callgrind_out" 2> /dev/null |
+        grep 'PROGRAM TOTALS' | sed -E 's/\([^)]*\)//g' | tr -d , | awk '{
+        printf("| %.0f | %.1f | %.1f | %.1f | %.1f |", $1 / 600, $2 / 300, $3 / 300, $4 / 300,
+            ($2 + $3 + $4) / 300) }')"
+    rm -f "$callgrind_out"
+fi
 mkdir -p "$(dirname "$out")"
 {
     echo "# Router benchmark: UDP -> UDP forwarding on loopback, side by side with mavlink-router"
@@ -51,6 +70,24 @@ mkdir -p "$(dirname "$out")"
     echo "global allocator in the bench) over the frames delivered."
     echo
     echo "$table"
+    echo
+    echo "## Routing core"
+    echo
+    echo "\`cargo bench -p propsonar-router --bench router_core\`: the sans-IO core alone routing one"
+    echo "24-byte frame between two links (handle_bytes, poll_transmit, recycle), with warm caches"
+    echo "(frames back to back) and cold ones (32 MiB walked between frames: at 1k frames/s the"
+    echo "router's tables and code have left the caches before the next frame comes, so the lines"
+    echo "a frame touches decide its cost)."
+    echo
+    echo "$core"
+    echo
+    echo "The same under callgrind's cache simulator (1 MiB last-level cache, a 4 MiB walk between"
+    echo "frames; deterministic, whatever the load): instructions per frame, and last-level cache"
+    echo "misses per cold frame (instruction reads, data reads, data writes)."
+    echo
+    echo "| instructions | instruction misses | data read misses | data write misses | all misses |"
+    echo "|---|---|---|---|---|"
+    echo "$core_misses"
     echo
     echo "## Frame scanner"
     echo

@@ -68,9 +68,21 @@ impl fmt::Display for EncodeError {
 
 impl core::error::Error for EncodeError {}
 
-/// MAVLink's CRC-16/MCRF4XX (x25) over `data`, then over the message's CRC_EXTRA byte.
+/// MAVLink's CRC-16/MCRF4XX (x25) over `data`, then over the message's CRC_EXTRA byte: the
+/// table-free form of the MAVLink C library's `crc_accumulate`. The same value as
+/// `mavlink_core::calculate_crc` (a test checks every length to 300 bytes and random data), whose
+/// 512-byte lookup table is eight cache lines a frame reads when the caches are cold, as they
+/// are for a router at 1k frames/s: in router/benches/router_core.rs this form saves about ten
+/// last-level cache misses per frame against a few more instructions.
 pub fn frame_crc(data: &[u8], crc_extra: u8) -> u16 {
-    mavlink_core::calculate_crc(data, crc_extra)
+    let mut crc: u16 = 0xFFFF;
+    for &b in data.iter().chain(core::iter::once(&crc_extra)) {
+        let mut tmp = b ^ (crc as u8);
+        tmp ^= tmp << 4;
+        let t = u16::from(tmp);
+        crc = (crc >> 8) ^ (t << 8) ^ (t << 3) ^ (t >> 4);
+    }
+    crc
 }
 
 /// Encodes `message` as one unsigned frame into `out` and returns the frame length.

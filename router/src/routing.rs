@@ -133,39 +133,75 @@ impl Transmit {
     }
 }
 
+/// One link's state. `repr(C)` keeps what every frame touches (the flags, the splitter, the
+/// counters) together at the start, in as few cache lines as possible: at 1k frames/s every
+/// line is a miss (router/benches/router_core.rs); the options behind them are read only where
+/// the flags say they matter.
 #[derive(Debug)]
+#[repr(C)]
 struct LinkState {
-    options: LinkOptions,
+    up: bool,
+    /// `options.local`.
+    local: bool,
+    /// `options.filter_in.is_open()`, `options.filter_out.is_open()`: no filter to check.
+    filter_in_open: bool,
+    filter_out_open: bool,
+    /// `None` only while [`RouterCore::handle_bytes`] works with it.
+    splitter: Option<FrameSplitter>,
     counters: LinkCounters,
-    splitter: FrameSplitter,
     /// Splitter counters already folded into `counters`.
     splitter_seen: SplitterStats,
-    up: bool,
     signing: Option<SigningState>,
+    options: LinkOptions,
 }
 
-/// The routing table and the decision logic.
+impl LinkState {
+    fn new(options: LinkOptions) -> Self {
+        LinkState {
+            up: true,
+            local: options.local,
+            filter_in_open: options.filter_in.is_open(),
+            filter_out_open: options.filter_out.is_open(),
+            splitter: Some(FrameSplitter::new()),
+            counters: LinkCounters::default(),
+            splitter_seen: SplitterStats::default(),
+            signing: options.signing.as_ref().and_then(SigningState::new),
+            options,
+        }
+    }
+
+    fn accepts_in(&self, header: &FrameHeader) -> bool {
+        self.filter_in_open || self.options.filter_in.accepts(header)
+    }
+
+    fn accepts_out(&self, header: &FrameHeader) -> bool {
+        self.filter_out_open || self.options.filter_out.accepts(header)
+    }
+}
+
+/// The routing table and the decision logic. `repr(C)`: what every frame reads comes first,
+/// together (see [`LinkState`]).
 #[derive(Debug)]
+#[repr(C)]
 pub struct RouterCore {
-    options: RouterOptions,
     table: &'static MessageTable,
     links: BTreeMap<LinkId, LinkState>,
     /// (sysid, compid) -> links it was heard on, with the time it was last heard there.
     routes: BTreeMap<(u8, u8), Vec<(LinkId, Instant)>>,
-    dedup: Dedup,
-    next_id: u32,
     transmits: VecDeque<Transmit>,
-    trust: Trust,
-    /// Sequence number of the router's own STATUSTEXT frames.
-    statustext_seq: u8,
     /// Buffers of recycled transmits, reused for the next frames (at most [`SPARE_BUFFERS`]).
     spare_frames: Vec<Vec<u8>>,
     spare_destinations: Vec<Vec<LinkId>>,
     /// The links a frame may go to, while it is being routed (kept for its capacity).
     candidates: Vec<LinkId>,
-    /// What stands in a link's splitter slot while [`RouterCore::handle_bytes`] works with the
-    /// link's own splitter (kept: a new one would allocate its scanner).
-    placeholder_splitter: Option<FrameSplitter>,
+    /// `options.dedup_window` is not zero.
+    dedup_on: bool,
+    /// Sequence number of the router's own STATUSTEXT frames.
+    statustext_seq: u8,
+    next_id: u32,
+    trust: Trust,
+    dedup: Dedup,
+    options: RouterOptions,
 }
 
 /// Recycled buffers kept for reuse: more than the transmits one datagram or chunk yields.
@@ -174,6 +210,7 @@ const SPARE_BUFFERS: usize = 64;
 impl RouterCore {
     pub fn new(options: RouterOptions, table: &'static MessageTable) -> Self {
         RouterCore {
+            dedup_on: !options.dedup_window.is_zero(),
             dedup: Dedup::new(options.dedup_window),
             trust: Trust::new(options.trust.clone()),
             statustext_seq: 0,
@@ -186,7 +223,6 @@ impl RouterCore {
             spare_frames: Vec::new(),
             spare_destinations: Vec::new(),
             candidates: Vec::new(),
-            placeholder_splitter: None,
         }
     }
 
@@ -194,15 +230,7 @@ impl RouterCore {
     pub fn add_link(&mut self, options: LinkOptions) -> LinkId {
         let id = LinkId(self.next_id);
         self.next_id += 1;
-        let state = LinkState {
-            signing: options.signing.as_ref().and_then(SigningState::new),
-            options,
-            counters: LinkCounters::default(),
-            splitter: FrameSplitter::new(),
-            splitter_seen: SplitterStats::default(),
-            up: true,
-        };
-        self.links.insert(id, state);
+        self.links.insert(id, LinkState::new(options));
         id
     }
 
@@ -222,7 +250,9 @@ impl RouterCore {
     pub fn set_link_up(&mut self, id: LinkId, up: bool) {
         if let Some(link) = self.links.get_mut(&id) {
             if link.up && !up {
-                link.splitter.clear();
+                if let Some(splitter) = link.splitter.as_mut() {
+                    splitter.clear();
+                }
             }
             link.up = up;
         }
@@ -235,7 +265,7 @@ impl RouterCore {
     /// Work the link's scanner has done (bytes inspected plus bytes checksummed): linear in the
     /// bytes received whatever they are (tests and benches check it).
     pub fn scan_steps(&self, id: LinkId) -> Option<u64> {
-        self.links.get(&id).map(|l| l.splitter.scanner_steps())
+        self.links.get(&id).and_then(|l| l.splitter.as_ref()).map(FrameSplitter::scanner_steps)
     }
 
     pub fn counters(&self, id: LinkId) -> Option<LinkCounters> {
@@ -313,8 +343,9 @@ impl RouterCore {
         let Some(link) = self.links.get_mut(&from) else {
             return;
         };
-        let placeholder = self.placeholder_splitter.take().unwrap_or_default();
-        let mut splitter = std::mem::replace(&mut link.splitter, placeholder);
+        let Some(mut splitter) = link.splitter.take() else {
+            return;
+        };
         splitter.push(bytes);
         while let Some(frame) = splitter.next_frame(self.table, end_of_input) {
             let (verdict, mut destinations) = self.route(now, from, &frame);
@@ -332,10 +363,12 @@ impl RouterCore {
         if let Some(link) = self.links.get_mut(&from) {
             let stats = splitter.stats();
             let seen = link.splitter_seen;
-            link.counters.bad_crc += stats.bad_crc - seen.bad_crc;
-            link.counters.garbage_bytes += stats.garbage_bytes - seen.garbage_bytes;
-            link.splitter_seen = stats;
-            self.placeholder_splitter = Some(std::mem::replace(&mut link.splitter, splitter));
+            if stats != seen {
+                link.counters.bad_crc += stats.bad_crc - seen.bad_crc;
+                link.counters.garbage_bytes += stats.garbage_bytes - seen.garbage_bytes;
+                link.splitter_seen = stats;
+            }
+            link.splitter = Some(splitter);
         }
     }
 
@@ -379,10 +412,12 @@ impl RouterCore {
         link.counters.rx_frames += 1;
         link.counters.rx_bytes += frame.bytes().len() as u64;
         link.counters.unchecked += u64::from(!frame.is_checked());
-        let from_local = link.options.local;
-        let clock = signing_clock(self.options.signing_clock_at_start, now);
-        if let Some(Err(drop)) =
-            link.signing.as_mut().map(|s| s.check_incoming(frame.bytes(), clock))
+        let from_local = link.local;
+        let clock_at_start = self.options.signing_clock_at_start;
+        if let Some(Err(drop)) = link
+            .signing
+            .as_mut()
+            .map(|s| s.check_incoming(frame.bytes(), signing_clock(clock_at_start, now)))
         {
             link.counters.count_signature_drop(drop);
             link.counters.rx_dropped += 1;
@@ -390,7 +425,7 @@ impl RouterCore {
         }
         let permitted =
             if from_local { Ok(()) } else { self.trust.permits(&link.options.trust, &header) };
-        let verdict = if !link.options.filter_in.accepts(&header) {
+        let verdict = if !link.accepts_in(&header) {
             Some(Verdict::Filtered)
         } else if !frame.is_checked() && !self.options.forward_unknown {
             Some(Verdict::Unknown)
@@ -398,7 +433,7 @@ impl RouterCore {
             Some(Verdict::Loop)
         } else if let Err(refusal) = permitted {
             Some(Verdict::Untrusted(refusal))
-        } else if self.dedup.is_duplicate(now, frame.bytes()) {
+        } else if self.dedup_on && self.dedup.is_duplicate(now, frame.bytes()) {
             Some(Verdict::Duplicate)
         } else {
             None
@@ -461,7 +496,7 @@ impl RouterCore {
                 continue;
             }
             let Some(link) = self.links.get_mut(&id) else { continue };
-            if !link.up || !link.options.filter_out.accepts(&header) {
+            if !link.up || !link.accepts_out(&header) {
                 link.counters.tx_dropped += u64::from(!link.up);
                 continue;
             }
@@ -514,7 +549,7 @@ impl RouterCore {
             Refusal::Impostor { pinned } => Some(pinned),
             Refusal::CommandNotAllowed | Refusal::SensorNotAllowed => None,
         };
-        let outside = |l: &LinkState| l.up && !l.options.local;
+        let outside = |l: &LinkState| l.up && !l.local;
         let mut destinations: Vec<LinkId> = self
             .links
             .iter()
@@ -557,7 +592,7 @@ impl RouterCore {
         frame: &Frame<'_>,
         destinations: &mut Vec<LinkId>,
     ) -> Vec<(LinkId, Arc<[u8]>)> {
-        let own = from == ROUTER_ITSELF || self.links.get(&from).is_some_and(|l| l.options.local);
+        let own = from == ROUTER_ITSELF || self.links.get(&from).is_some_and(|l| l.local);
         if !own {
             return Vec::new();
         }
@@ -606,7 +641,7 @@ impl RouterCore {
 
     fn heard_on_local_link(&self, source: (u8, u8)) -> bool {
         self.routes.get(&source).is_some_and(|heard| {
-            heard.iter().any(|(id, _)| self.links.get(id).is_some_and(|l| l.options.local))
+            heard.iter().any(|(id, _)| self.links.get(id).is_some_and(|l| l.local))
         })
     }
 

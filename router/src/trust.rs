@@ -197,16 +197,25 @@ struct Pin {
 /// The pins and the warning rate limits (one per kind: a flood of refused commands cannot hide
 /// an impostor, nor become a STATUSTEXT flood).
 #[derive(Debug, Default)]
+#[repr(C)]
 pub(crate) struct Trust {
-    options: TrustOptions,
+    /// `options.pin_routes` and `options.takeover_after`, beside the pins (what every frame reads).
+    pin_routes: bool,
+    takeover_after: Duration,
     pins: BTreeMap<(u8, u8), Pin>,
+    options: TrustOptions,
     impostor_warnings: WarningLimit,
     refusal_warnings: WarningLimit,
 }
 
 impl Trust {
     pub(crate) fn new(options: TrustOptions) -> Self {
-        Trust { options, ..Trust::default() }
+        Trust {
+            pin_routes: options.pin_routes,
+            takeover_after: options.takeover_after,
+            options,
+            ..Trust::default()
+        }
     }
 
     pub(crate) fn options(&self) -> &TrustOptions {
@@ -215,8 +224,10 @@ impl Trust {
 
     /// The per-link rules for a frame from an outside link (message type against sender).
     pub(crate) fn permits(&self, link: &LinkTrust, header: &FrameHeader) -> Result<(), Refusal> {
-        if link.ground_station
-            && COMMAND_MSG_IDS.contains(&header.msg_id)
+        // The message id first: the link's rules are read only for commands (at 1k frames/s
+        // each line read is a cache miss).
+        if COMMAND_MSG_IDS.contains(&header.msg_id)
+            && link.ground_station
             && !link.command_sysids.contains(&header.sysid)
         {
             return Err(Refusal::CommandNotAllowed);
@@ -241,10 +252,10 @@ impl Trust {
         source: (u8, u8),
         pin: bool,
     ) -> Result<Option<LinkId>, Refusal> {
-        if !self.options.pin_routes {
+        if !self.pin_routes {
             return Ok(None);
         }
-        let takeover_after = self.options.takeover_after;
+        let takeover_after = self.takeover_after;
         match self.pins.get_mut(&source) {
             Some(p) if p.link == link => {
                 if pin {

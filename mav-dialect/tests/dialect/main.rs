@@ -1,6 +1,7 @@
 //! propsonar-dialect integration tests: one binary, one module per concern.
 
 mod commands;
+mod crc;
 mod decoder;
 mod delay_series;
 mod distance_sensor;
