@@ -394,6 +394,10 @@ impl RouterCore {
     /// dedup window remembers falls out of it. `None` with nothing to forget (dedup off or empty).
     /// Routing decisions never wait on it: a late call only keeps memory a little longer.
     pub fn poll_timeout(&self) -> Option<Instant> {
+        // (The flag is on the line every frame reads; the dedup state is not.)
+        if !self.dedup_on {
+            return None;
+        }
         self.dedup.next_expiry()
     }
 
