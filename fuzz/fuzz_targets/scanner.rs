@@ -2,7 +2,9 @@
 //! (`propsonar_fuzz::Forge::script`), pushed in arbitrary chunks:
 //! - decoder policy, as a stream cut anywhere: exactly the events of a naive reference scanner
 //!   run over the whole stream at once (chunking changes nothing);
-//! - router policy, per datagram (end of input after each): exactly the naive reference's events;
+//! - router policy, per datagram (end of input after each): exactly the naive reference's events,
+//!   also when the checked frames at a datagram's head are taken in place
+//!   (`Scanner::take_checked_in_place`, the router's path), with the same counters and steps;
 //! - router policy, as a stream: every byte is a frame's or counted garbage, checked frames
 //!   verify, unchecked ones have ids the dialect lacks, and the work stays within
 //!   `MAX_STEPS_PER_BYTE` per byte.
@@ -39,16 +41,26 @@ fuzz_target!(|data: &[u8]| {
     check_accounting(&router, &events, stream.len());
 
     let mut datagrams = Scanner::new(ScanPolicy::ROUTER);
+    let mut in_place = Scanner::new(ScanPolicy::ROUTER);
     for datagram in datagrams_of(&pieces) {
         let mut events = Vec::new();
         assert_eq!(datagrams.push(&datagram), datagram.len(), "a datagram fits an empty scanner");
         drain(&mut datagrams, true, &mut events);
         assert_eq!(datagrams.pending(), 0, "end of input leaves nothing pending");
-        assert_eq!(
-            events,
-            reference(&datagram, ScanPolicy::ROUTER),
-            "router datagram vs reference"
-        );
+        let expected = reference(&datagram, ScanPolicy::ROUTER);
+        assert_eq!(events, expected, "router datagram vs reference");
+
+        let mut fast_events = Vec::new();
+        let mut rest = &datagram[..];
+        while let Some(len) = in_place.take_checked_in_place(&EXTRAS, rest) {
+            fast_events.push(Event::Frame { bytes: rest[..len].to_vec(), checked: true });
+            rest = &rest[len..];
+        }
+        assert_eq!(in_place.push(rest), rest.len(), "the rest fits an empty scanner");
+        drain(&mut in_place, true, &mut fast_events);
+        assert_eq!(fast_events, expected, "frames taken in place vs reference");
+        assert_eq!(in_place.stats(), datagrams.stats(), "counters with frames taken in place");
+        assert_eq!(in_place.steps(), datagrams.steps(), "steps with frames taken in place");
     }
 });
 

@@ -269,6 +269,39 @@ impl Scanner {
         n
     }
 
+    /// Input that begins with a whole checked frame while nothing is pending (a datagram, or a
+    /// stream read that starts on a frame boundary): that frame's length, counted (steps and
+    /// counters) exactly as [`Scanner::push`] and [`Scanner::poll`] would count it, but without
+    /// copying it into the scanner. `None`, with nothing counted, when bytes are pending or the
+    /// head is anything else (then push the input as usual). Taking frames this way and pushing
+    /// the rest yields the same events, counters and steps as pushing everything (a test
+    /// checks): an empty scanner hands out a checked frame at its head at once, whatever the
+    /// policy; the frames just skip the copy and the scanner's buffer, which a router at 1k
+    /// frames/s reads with cold caches.
+    pub fn take_checked_in_place<E: CrcExtras + ?Sized>(
+        &mut self,
+        extras: &E,
+        input: &[u8],
+    ) -> Option<usize> {
+        if self.start != self.end || !input.first().copied().is_some_and(is_magic) {
+            return None;
+        }
+        let header = Header::parse(input).ok()?;
+        let crc_extra = extras.crc_extra(header.msg_id)?;
+        if !payload_len_possible(extras, &header) {
+            return None;
+        }
+        let len = header.frame_len();
+        let frame = input.get(..len)?;
+        if !crc_matches(&header, frame, crc_extra) {
+            return None;
+        }
+        // What `step` counts for it: the magic byte found at once, one checksum over the frame.
+        self.steps += 1 + len as u64;
+        self.stats.frames += 1;
+        Some(len)
+    }
+
     /// The next event from the bytes pushed, or `None` when more bytes are needed. With
     /// `end_of_input` nothing is waited for: the call that returns `None` leaves the buffer empty.
     pub fn next<E: CrcExtras + ?Sized>(

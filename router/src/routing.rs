@@ -346,30 +346,37 @@ impl RouterCore {
         let Some(mut splitter) = link.splitter.take() else {
             return;
         };
-        splitter.push(bytes);
+        // Whole frames at the head of the input are routed where they lie; the rest goes
+        // through the splitter's buffer.
+        let mut rest = bytes;
+        while let Some(frame) = splitter.take_in_place(self.table, rest) {
+            rest = &rest[frame.bytes().len()..];
+            self.route_and_queue(now, from, &frame);
+        }
+        splitter.push(rest);
         while let Some(frame) = splitter.next_frame(self.table, end_of_input) {
-            let (verdict, mut destinations) = self.route(now, from, &frame);
-            let signed = self.sign_own(now, from, &frame, &mut destinations);
-            let mut bytes = self.spare_frames.pop().unwrap_or_default();
-            bytes.extend_from_slice(frame.bytes());
-            self.transmits.push_back(Transmit {
-                frame: bytes,
-                from,
-                verdict,
-                destinations,
-                signed,
-            });
+            self.route_and_queue(now, from, &frame);
         }
         if let Some(link) = self.links.get_mut(&from) {
             let stats = splitter.stats();
             let seen = link.splitter_seen;
-            if stats != seen {
+            // (Written only when they moved: the frame count moves with every frame.)
+            if (stats.bad_crc, stats.garbage_bytes) != (seen.bad_crc, seen.garbage_bytes) {
                 link.counters.bad_crc += stats.bad_crc - seen.bad_crc;
                 link.counters.garbage_bytes += stats.garbage_bytes - seen.garbage_bytes;
                 link.splitter_seen = stats;
             }
             link.splitter = Some(splitter);
         }
+    }
+
+    /// Routes one frame of link `from` and queues the decision with a copy of its bytes.
+    fn route_and_queue(&mut self, now: Instant, from: LinkId, frame: &Frame<'_>) {
+        let (verdict, mut destinations) = self.route(now, from, frame);
+        let signed = self.sign_own(now, from, frame, &mut destinations);
+        let mut bytes = self.spare_frames.pop().unwrap_or_default();
+        bytes.extend_from_slice(frame.bytes());
+        self.transmits.push_back(Transmit { frame: bytes, from, verdict, destinations, signed });
     }
 
     /// The next decision queued by [`RouterCore::handle_bytes`], oldest first.

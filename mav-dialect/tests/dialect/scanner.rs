@@ -366,3 +366,108 @@ fn a_mavlink2_frame_longer_than_its_message_is_rejected_before_its_checksum() {
         assert_eq!(got, vec![(frame.clone(), true)], "DISTANCE_SENSOR with {payload_len} bytes");
     }
 }
+
+/// Feeds `pieces` (each a datagram, or parts of one stream) to a scanner, taking checked frames
+/// in place first where `in_place` says so; returns the frames, the counters and the steps.
+fn feed(
+    policy: ScanPolicy,
+    pieces: &[&[u8]],
+    datagrams: bool,
+    in_place: bool,
+) -> (Vec<(Vec<u8>, bool)>, propsonar_dialect::scanner::ScannerStats, u64) {
+    let mut scanner = Scanner::new(policy);
+    let mut frames = Vec::new();
+    for (i, piece) in pieces.iter().enumerate() {
+        let last = datagrams || i + 1 == pieces.len();
+        let mut rest = *piece;
+        if in_place {
+            while let Some(len) = scanner.take_checked_in_place(&EXTRAS, rest) {
+                frames.push((rest[..len].to_vec(), true));
+                rest = &rest[len..];
+            }
+        }
+        loop {
+            let taken = scanner.push(rest);
+            rest = &rest[taken..];
+            let end_of_input = last && rest.is_empty();
+            while let Some(event) = scanner.next(&EXTRAS, end_of_input) {
+                if let Scanned::Frame { frame, checked } = event {
+                    frames.push((frame.as_bytes().to_vec(), checked));
+                }
+            }
+            if rest.is_empty() {
+                break;
+            }
+        }
+    }
+    (frames, scanner.stats(), scanner.steps())
+}
+
+/// Datagrams of whole frames (the in-place path's case), some with a bad checksum, a truncated
+/// tail, garbage before or after, or an unknown message id.
+fn datagrams(rng: &mut Rng, count: usize) -> Vec<Vec<u8>> {
+    (0..count)
+        .map(|n| {
+            let mut datagram = Vec::new();
+            for _ in 0..1 + rng.below(4) {
+                let catalogue = catalogue(n as u8);
+                let mut frame = catalogue[rng.below(catalogue.len())].clone();
+                match rng.below(10) {
+                    0 => {
+                        let at = rng.below(frame.len());
+                        frame[at] ^= 1 << rng.below(8); // a flipped bit: bad checksum or header
+                    }
+                    1 => frame.truncate(rng.below(frame.len())),
+                    2 => datagram.push(rng.next_u8()),
+                    3 if frame[0] == 0xFD => frame[7] = 0xEE, // message id 238 + ...: unknown
+                    _ => {}
+                }
+                datagram.extend_from_slice(&frame);
+            }
+            if rng.below(8) == 0 {
+                datagram.extend((0..rng.below(20)).map(|_| rng.next_u8()));
+            }
+            datagram
+        })
+        .collect()
+}
+
+#[test]
+fn frames_taken_in_place_give_the_same_frames_counters_and_steps_as_pushing_everything() {
+    let mut rng = Rng(SEED ^ 0x1A_5EED);
+    let whole = datagrams(&mut rng, 3000);
+    let (noisy, _) = noisy_stream(&mut rng, 200_000);
+    let mut taken_in_place = 0;
+    for policy in [ScanPolicy::ROUTER, ScanPolicy::DECODER] {
+        // As datagrams, as one stream in the same pieces, and the noisy stream in socket reads.
+        let pieces: Vec<&[u8]> = whole.iter().map(Vec::as_slice).collect();
+        let reads: Vec<&[u8]> = noisy.chunks(1 + rng.below(700)).collect();
+        for (what, pieces, as_datagrams) in
+            [("datagrams", &pieces, true), ("stream", &pieces, false), ("noisy", &reads, false)]
+        {
+            let plain = feed(policy, pieces, as_datagrams, false);
+            let fast = feed(policy, pieces, as_datagrams, true);
+            assert_eq!(fast.0, plain.0, "{what}, {policy:?}: frames (seed {SEED:#x})");
+            assert_eq!(fast.1, plain.1, "{what}, {policy:?}: counters");
+            assert_eq!(fast.2, plain.2, "{what}, {policy:?}: steps");
+            let mut scanner = Scanner::new(policy);
+            taken_in_place += pieces
+                .iter()
+                .filter(|p| scanner.take_checked_in_place(&EXTRAS, p).is_some())
+                .count();
+        }
+    }
+    assert!(taken_in_place > 3000, "the fast path was taken {taken_in_place} times");
+}
+
+#[test]
+fn nothing_is_taken_in_place_while_bytes_are_pending() {
+    let frame = catalogue(1).swap_remove(1);
+    let mut scanner = Scanner::new(ScanPolicy::ROUTER);
+    assert_eq!(scanner.take_checked_in_place(&EXTRAS, &frame), Some(frame.len()));
+    assert_eq!(scanner.stats().frames, 1);
+    scanner.push(&frame[..3]);
+    assert_eq!(scanner.take_checked_in_place(&EXTRAS, &frame), None, "a partial frame waits");
+    assert_eq!(scanner.stats().frames, 1, "nothing counted");
+    assert_eq!(scanner.take_checked_in_place(&EXTRAS, &[]), None);
+}

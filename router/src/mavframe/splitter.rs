@@ -8,6 +8,8 @@
 
 use propsonar_dialect::scanner::{ScanEvent, ScanPolicy, Scanner};
 
+use propsonar_dialect::frame_view::Frame as RawFrame;
+
 use super::{Frame, MessageTable};
 
 /// Counters of one splitter since it was created.
@@ -91,6 +93,24 @@ impl FrameSplitter {
     /// Work done by the scanner (bytes inspected plus bytes checksummed).
     pub fn scanner_steps(&self) -> u64 {
         self.scanner.steps()
+    }
+
+    /// The checked frame `input` begins with, taken where it lies (not copied), when nothing is
+    /// buffered: the scanner counts it as if pushed ([`Scanner::take_checked_in_place`]).
+    /// `None` otherwise: push `input` as usual. A datagram of whole frames goes through here
+    /// frame by frame.
+    pub fn take_in_place<'d>(
+        &mut self,
+        table: &MessageTable,
+        input: &'d [u8],
+    ) -> Option<Frame<'d>> {
+        if self.input_at != self.input.len() {
+            return None;
+        }
+        let len = self.scanner.take_checked_in_place(table, input)?;
+        let raw = RawFrame::new_unchecked(&input[..len]);
+        let info = table.get(raw.msg_id());
+        Some(Frame::from_scanned(raw, info))
     }
 
     /// The next whole frame, or `None` when more bytes are needed. With `end_of_input` (the end of a
