@@ -109,25 +109,35 @@ fn scan_chunked(
     let mut frames = Vec::new();
     let pieces: Vec<&[u8]> = stream.chunks(chunk.max(1)).collect();
     for (i, piece) in pieces.iter().enumerate() {
-        let last = i + 1 == pieces.len();
-        let mut rest = *piece;
-        loop {
-            let taken = scanner.push(rest);
-            rest = &rest[taken..];
-            let end_of_input = last && rest.is_empty();
-            while let Some(event) = scanner.next(&EXTRAS, end_of_input) {
-                if let Scanned::Frame { frame, checked } = event {
-                    frames.push((frame.as_bytes().to_vec(), checked));
-                }
-            }
-            if rest.is_empty() {
-                break;
-            }
-            assert!(taken > 0 || scanner.pending() < MAX_FRAME_LEN, "push made no progress");
-        }
+        push_and_drain(&mut scanner, piece, i + 1 == pieces.len(), &mut frames);
     }
     assert_eq!(scanner.pending(), 0, "end of input leaves nothing pending");
     (frames, scanner)
+}
+
+/// Pushes all of `piece`, taking the frames out between pushes; `last`: the end of input is at
+/// its end.
+fn push_and_drain(
+    scanner: &mut Scanner,
+    piece: &[u8],
+    last: bool,
+    frames: &mut Vec<(Vec<u8>, bool)>,
+) {
+    let mut rest = piece;
+    loop {
+        let taken = scanner.push(rest);
+        rest = &rest[taken..];
+        let end_of_input = last && rest.is_empty();
+        while let Some(event) = scanner.next(&EXTRAS, end_of_input) {
+            if let Scanned::Frame { frame, checked } = event {
+                frames.push((frame.as_bytes().to_vec(), checked));
+            }
+        }
+        if rest.is_empty() {
+            break;
+        }
+        assert!(taken > 0 || scanner.pending() < MAX_FRAME_LEN, "push made no progress");
+    }
 }
 
 fn assert_steps_per_byte(what: &str, scanner: &Scanner, n: usize, bound: u64) {
@@ -386,19 +396,7 @@ fn feed(
                 rest = &rest[len..];
             }
         }
-        loop {
-            let taken = scanner.push(rest);
-            rest = &rest[taken..];
-            let end_of_input = last && rest.is_empty();
-            while let Some(event) = scanner.next(&EXTRAS, end_of_input) {
-                if let Scanned::Frame { frame, checked } = event {
-                    frames.push((frame.as_bytes().to_vec(), checked));
-                }
-            }
-            if rest.is_empty() {
-                break;
-            }
-        }
+        push_and_drain(&mut scanner, rest, last, &mut frames);
     }
     (frames, scanner.stats(), scanner.steps())
 }
