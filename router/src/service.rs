@@ -10,7 +10,7 @@
 //! wake-up of another task per frame, as mavlink-router's single loop; the link's own socket
 //! buffer is its bounded input queue.
 
-use std::collections::HashMap;
+use std::collections::BTreeMap;
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -409,7 +409,8 @@ struct InputQueue {
 /// The router task's state.
 struct Service {
     core: RouterCore,
-    sinks: HashMap<LinkId, LinkSink>,
+    /// By link (a handful: a B-tree finds one without hashing).
+    sinks: BTreeMap<LinkId, LinkSink>,
     inputs: Vec<InputQueue>,
     /// Where the next round of input starts (round robin over `inputs`).
     next_input: usize,
@@ -584,7 +585,7 @@ async fn run(
     let start = Instant::now();
     let service = Service {
         core: RouterCore::new(options.routing.clone(), MessageTable::propsonar()),
-        sinks: HashMap::new(),
+        sinks: BTreeMap::new(),
         inputs: Vec::new(),
         next_input: 0,
         wake: Arc::new(Notify::new()),

@@ -280,10 +280,13 @@ impl udp_receiver::Receive for ServerThread {
     }
 
     fn tick(&mut self, now: Instant) -> ControlFlow<()> {
-        if now >= self.next_expiry {
-            self.next_expiry = now + EXPIRY_CHECK;
-            self.runtime.block_on(self.server.expire(now, self.peer_timeout));
+        if now < self.next_expiry {
+            return ControlFlow::Continue(());
         }
+        self.next_expiry = now + EXPIRY_CHECK;
+        self.runtime.block_on(self.server.expire(now, self.peer_timeout));
+        // Once per expiry check (not per receive): a routed datagram finds a stopped router
+        // itself, and the router's shutdown stops this thread directly (StopReceiving).
         if self.server.router.is_closed() {
             return ControlFlow::Break(());
         }

@@ -18,6 +18,13 @@ use std::time::Duration;
 
 use tokio::time::Instant;
 
+/// The time now, read from the system clock: a receive thread is never on a runtime, let alone
+/// a paused one, so tokio's `Instant::now` (which looks for a paused clock in a thread-local
+/// first, where tests enable that) would only add a lookup per receive.
+fn now() -> Instant {
+    Instant::from_std(std::time::Instant::now())
+}
+
 use super::batch::DatagramBatch;
 use super::DatagramSocket;
 
@@ -88,7 +95,7 @@ pub fn spawn(
             let flow = match batch.recv_waiting(socket.socket(), size.at_most()) {
                 Ok(count) => {
                     errors = 0;
-                    let now = Instant::now();
+                    let now = now();
                     size.received(count, now);
                     receive.datagrams(&batch, now)
                 }
@@ -106,7 +113,7 @@ pub fn spawn(
                     ControlFlow::Continue(())
                 }
             };
-            if flow.is_break() || receive.tick(Instant::now()).is_break() {
+            if flow.is_break() || receive.tick(now()).is_break() {
                 break;
             }
         }
