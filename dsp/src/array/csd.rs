@@ -127,15 +127,22 @@ impl<const MAX_BINS: usize> CsdMatrix<MAX_BINS> {
         sum
     }
 
-    /// R b at band bin `bin` into `out` (both of length `mics`).
+    /// R b at band bin `bin` into `out` (both of length `mics`), from the upper triangle.
     #[inline]
     pub fn times(&self, bin: usize, b: &[Complex32], out: &mut [Complex32]) {
-        for (m, o) in out.iter_mut().enumerate().take(self.mics) {
-            let mut v = Complex32::new(0.0, 0.0);
-            for (k, bk) in b.iter().enumerate().take(self.mics) {
-                v += self.get(bin, m, k) * bk;
+        let row = &self.r[bin];
+        let mics = self.mics.min(out.len()).min(b.len());
+        out[..mics].fill(Complex32::new(0.0, 0.0));
+        let mut at = 0;
+        for m in 0..mics {
+            out[m] += row[at] * b[m];
+            at += 1;
+            for k in m + 1..mics {
+                let r = row[at];
+                out[m] += r * b[k];
+                out[k] += r.conj() * b[m];
+                at += 1;
             }
-            *o = v;
         }
     }
 }

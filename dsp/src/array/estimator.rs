@@ -1,6 +1,7 @@
 //! The array estimator: one frame per mic in (channel order = the geometry's `mics`), one
-//! [`ArrayEstimate`] out: FFT -> M x M CSD average -> beam spectrum per look direction of the fan
-//! -> delay series -> best (direction, lag) -> refined -> wall plane (normal, distance) with
+//! [`ArrayEstimate`] out: FFT -> M x M CSD average -> the fast scan's M per-mic delay series
+//! (crate::array::projected) -> delay series per look direction of the fan -> best (direction,
+//! lag) -> refined -> wall plane (normal, distance) searched and refined on the same series, with
 //! variances. Owns every buffer (const-generic capacities, no heap).
 
 use num_complex::Complex32;
@@ -9,12 +10,15 @@ use super::ambient;
 use super::config::{ArrayConfig, ArrayConfigError, MAX_LOOKS};
 use super::csd::CsdMatrix;
 use super::geometry::{angles_from_direction, direction_from_angles, ArrayGeometry, MAX_MICS};
+use super::projected::{self, MicSeries};
 use super::scan::{self, BeamInputs, LookPeak};
 use super::steering::{self, AmbientTerms, PropellerTerms};
 use super::wall::{self, WallPlane};
 use crate::config::FrameError;
 use crate::extract;
 use crate::fft::{Fft, MicroFft};
+use crate::geometry::MAX_PROPELLERS;
+use crate::phasor::Phasor;
 
 /// The geometry model's own error, as in the two-mic estimator (crate::estimator).
 const MODEL_SIGMA_M: f32 = 0.002;
@@ -72,8 +76,32 @@ pub struct ArrayEstimator<
     prop: [PropellerTerms; MAX_BINS],
     ambient: [AmbientTerms; MAX_BINS],
     ambient_direction: Option<[f32; 3]>,
+    /// 1 / trace R per bin (0 when silent), as in `prop`.
+    inv_trace: [f32; MAX_BINS],
+    /// The ambient search's per-bin scale (crate::array::ambient::bin_scale) and, this frame,
+    /// times 1 / trace R.
+    ambient_scale: [f32; MAX_BINS],
+    ambient_weight: [f32; MAX_BINS],
+    /// Whether `ambient`'s exact-beam terms (R a_x, ...) are those of this frame's average.
+    ambient_exact: bool,
+    /// Whether `prop` is of this frame's average (the fast scan needs it only where it
+    /// measures the ambient direction).
+    prop_fresh: bool,
     taper: [f32; MAX_BINS],
-    beam: [Complex32; MAX_BINS],
+    /// The fast scan's per-bin weight (taper x crate::array::projected::bin_scale).
+    scan_weight: [f32; MAX_BINS],
+    /// The fast scan's per-mic delay series of the current frame (crate::array::projected),
+    /// rotated by `frame_len / 4` so that negative lags come first.
+    series: [[f32; MAX_FRAME]; MAX_MICS],
+    /// Mic positions from the centre in samples of sound travel (r_m x fs / c).
+    mic_samples: [[f32; 3]; MAX_MICS],
+    /// Each propeller from the centre and its distance: [x, y, z, |s|] (m).
+    props: [[f32; 4]; MAX_PROPELLERS],
+    /// The steering vectors of the fast scan's propeller-beam nulls per bin
+    /// (crate::array::projected::NULL_FRACTIONS) and that beam for the ambient direction `q_for`.
+    nulls: [[[Complex32; MAX_MICS]; projected::NULLS]; MAX_BINS],
+    q: [[Complex32; MAX_MICS]; MAX_BINS],
+    q_for: Option<Option<[f32; 3]>>,
     looks: heapless::Vec<LookPeak, MAX_LOOKS>,
 }
 
@@ -154,14 +182,55 @@ impl<F: Fft, const MAX_FRAME: usize, const MAX_BINS: usize> ArrayEstimator<F, MA
                 g_vx: Complex32::new(0.0, 0.0),
             }; MAX_BINS],
             ambient_direction: None,
+            inv_trace: [0.0; MAX_BINS],
+            ambient_scale: [0.0; MAX_BINS],
+            ambient_weight: [0.0; MAX_BINS],
+            ambient_exact: false,
+            prop_fresh: false,
             taper,
-            beam: [Complex32::new(0.0, 0.0); MAX_BINS],
+            scan_weight: [0.0; MAX_BINS],
+            series: [[0.0; MAX_FRAME]; MAX_MICS],
+            mic_samples: [[0.0; 3]; MAX_MICS],
+            props: [[0.0; 4]; MAX_PROPELLERS],
+            nulls: [[[Complex32::new(0.0, 0.0); MAX_MICS]; projected::NULLS]; MAX_BINS],
+            q: [[Complex32::new(0.0, 0.0); MAX_MICS]; MAX_BINS],
+            q_for: None,
             looks: heapless::Vec::new(),
         };
         let mics = geometry.mics.len();
-        for i in 0..bins {
+        let centre_leads = steering::plane_leads_s(geometry, [1.0, 0.0, 0.0]);
+        let half_fan = config.fan_azimuth_deg.to_radians();
+        let null_leads = projected::NULL_FRACTIONS
+            .map(|f| steering::plane_leads_s(geometry, direction_from_angles(f * half_fan, 0.0)));
+        let rear_leads = steering::plane_leads_s(geometry, [-1.0, 0.0, 0.0]);
+        let mut a_rear = [Complex32::new(0.0, 0.0); MAX_MICS];
+        for (i, t) in taper.iter().enumerate().take(bins) {
             let omega = estimator.bin_rad_s() * (k_lo + i) as f64;
             steering::propeller_vector(geometry, omega, &mut estimator.a_v[i][..mics]);
+            for (v, leads) in estimator.nulls[i].iter_mut().zip(&null_leads) {
+                steering::steering(&leads[..mics], omega, &mut v[..mics]);
+            }
+            let mut a_c = [Complex32::new(0.0, 0.0); MAX_MICS];
+            steering::steering(&centre_leads[..mics], omega, &mut a_c[..mics]);
+            steering::steering(&rear_leads[..mics], omega, &mut a_rear[..mics]);
+            estimator.ambient_scale[i] =
+                ambient::bin_scale(&a_rear[..mics], &estimator.a_v[i][..mics], config.loading);
+            estimator.scan_weight[i] = t * projected::bin_scale(
+                config.beam_form,
+                &a_c[..mics],
+                &estimator.a_v[i][..mics],
+                config.loading,
+            );
+        }
+        let centre = geometry.centre();
+        for (q, p) in estimator.props.iter_mut().zip(&geometry.propellers) {
+            let s = [0, 1, 2].map(|i| p[i] - centre[i]);
+            let direct = libm::sqrtf(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
+            *q = [s[0], s[1], s[2], direct];
+        }
+        for m in 0..mics {
+            let r = geometry.relative_mic(m);
+            estimator.mic_samples[m] = r.map(|x| x * fs / geometry.sound_speed_m_s);
         }
         Ok(estimator)
     }
@@ -241,10 +310,84 @@ impl<F: Fft, const MAX_FRAME: usize, const MAX_BINS: usize> ArrayEstimator<F, MA
         }
         self.csd.accumulate(&self.spectra[..mics]);
         for i in 0..self.bins {
-            self.prop[i] = PropellerTerms::new(&self.csd, i, &self.a_v[i][..mics]);
+            let trace: f32 = (0..mics).map(|m| self.csd.get(i, m, m).re).sum();
+            self.inv_trace[i] = if trace > f32::MIN_POSITIVE { 1.0 / trace } else { 0.0 };
         }
-        self.measure_ambient();
+        self.prop_fresh = false;
+        self.ambient_exact = false;
+        let ambient = self.config.ambient_null && self.geometry.resolves_direction();
+        if !ambient {
+            self.ambient_direction = None;
+        } else if (self.csd.frames() - 1) % AMBIENT_EVERY_FRAMES == 0 {
+            self.propeller_terms();
+            for i in 0..self.bins {
+                self.ambient_weight[i] = self.ambient_scale[i] * self.inv_trace[i];
+            }
+            self.measure_ambient();
+        }
+        self.fill_series();
         Ok(self.scan_and_fit())
+    }
+
+    /// The fast scan's per-mic delay series of this frame (crate::array::projected): per bin
+    /// y = P R q, weighted, one inverse FFT per mic.
+    fn fill_series(&mut self) {
+        let n = self.config.frame_len;
+        let mics = self.geometry.mics.len();
+        let ambient = self.ambient_direction.is_some();
+        if self.q_for != Some(self.ambient_direction) {
+            for i in 0..self.bins {
+                self.q[i] = projected::propeller_beam(
+                    self.config.beam_form,
+                    &self.a_v[i][..mics],
+                    &self.nulls[i],
+                    ambient.then_some(&self.ambient[i].a_x[..mics]),
+                    self.config.loading,
+                );
+            }
+            self.q_for = Some(self.ambient_direction);
+        }
+        for s in self.series.iter_mut().take(mics) {
+            s[..n].fill(0.0);
+        }
+        for i in 0..self.bins {
+            let y = projected::bin_vector(
+                &self.csd,
+                i,
+                self.config.beam_form,
+                &self.a_v[i][..mics],
+                &self.q[i][..mics],
+                ambient.then_some(&self.ambient[i]),
+                self.config.loading,
+            );
+            let w = self.scan_weight[i] * self.inv_trace[i];
+            let k = self.k_lo + i;
+            for (s, v) in self.series.iter_mut().zip(&y).take(mics) {
+                let v = *v * w;
+                if v.is_finite() {
+                    s[2 * k] = v.re;
+                    s[2 * k + 1] = v.im;
+                }
+            }
+        }
+        for s in self.series.iter_mut().take(mics) {
+            self.fft.inverse(&mut s[..n]);
+            s[..n].rotate_right(n / 4);
+        }
+    }
+
+    /// The fast scan's view of this frame's series.
+    fn mic_series(&self) -> MicSeries<'_, MAX_FRAME> {
+        let mics = self.geometry.mics.len();
+        let n = self.config.frame_len;
+        MicSeries {
+            series: &self.series[..mics],
+            len: n,
+            pad: n / 4,
+            mics_samples: &self.mic_samples[..mics],
+            props: &self.props[..self.geometry.propellers.len()],
+            samples_per_m: self.config.sample_rate_hz / self.geometry.sound_speed_m_s,
+        }
     }
 
     /// The ambient direction this frame (None: rejection off, or the array cannot resolve it).
@@ -254,31 +397,55 @@ impl<F: Fft, const MAX_FRAME: usize, const MAX_BINS: usize> ArrayEstimator<F, MA
 
     /// Measures the ambient direction and its per-bin terms (crate::array::ambient).
     fn measure_ambient(&mut self) {
-        self.ambient_direction = None;
-        if !(self.config.ambient_null && self.geometry.resolves_direction()) {
-            return;
-        }
+        let previous = self.ambient_direction.take();
         let mics = self.geometry.mics.len();
+        let n = self.config.frame_len;
         let Some((x, _share)) = ambient::strongest_other(
             &self.geometry,
             &self.csd,
             &self.a_v[..self.bins],
+            &self.prop[..self.bins],
+            &self.ambient_weight[..self.bins],
             self.k_lo,
-            self.bin_rad_s(),
+            self.config.sample_rate_hz,
             self.config.loading,
             self.config.fan_azimuth_deg.to_radians(),
             self.config.ambient_exclude_deg.to_radians(),
+            &mut self.fft,
+            &mut self.time[..n],
         ) else {
             return;
         };
+        self.ambient_direction = Some(x);
+        if previous == Some(x) {
+            // Its per-bin steering terms are still those of `x`.
+            return;
+        }
         let leads = steering::plane_leads_s(&self.geometry, x);
+        let mut phasors: [Phasor; MAX_MICS] = core::array::from_fn(|m| {
+            let step = self.bin_rad_s() * f64::from(leads[m]);
+            Phasor::new(step * self.k_lo as f64, step)
+        });
         let mut a_x = [Complex32::new(0.0, 0.0); MAX_MICS];
         for i in 0..self.bins {
-            let omega = self.bin_rad_s() * (self.k_lo + i) as f64;
-            steering::steering(&leads[..mics], omega, &mut a_x[..mics]);
-            self.ambient[i] = AmbientTerms::new(&self.csd, i, &self.a_v[i][..mics], &a_x[..mics]);
+            for (a, p) in a_x.iter_mut().zip(phasors.iter_mut()).take(mics) {
+                *a = p.next_value();
+            }
+            // The fast scan needs a_x and a_v^H a_x; the exact beam's terms wait for
+            // `series_towards` (exact_ambient_terms).
+            let t = &mut self.ambient[i];
+            t.a_x[..mics].copy_from_slice(&a_x[..mics]);
+            t.g_vx = self.a_v[i][..mics].iter().zip(&a_x[..mics]).map(|(v, x)| v.conj() * x).sum();
         }
-        self.ambient_direction = Some(x);
+    }
+
+    /// The exact beams' per-bin propeller terms (R a_v, a_v^H R a_v) of the current average.
+    fn propeller_terms(&mut self) {
+        let mics = self.geometry.mics.len();
+        for i in 0..self.bins {
+            self.prop[i] = PropellerTerms::new(&self.csd, i, &self.a_v[i][..mics]);
+        }
+        self.prop_fresh = true;
     }
 
     fn inputs(&self) -> BeamInputs<'_, MAX_BINS> {
@@ -300,11 +467,37 @@ impl<F: Fft, const MAX_FRAME: usize, const MAX_BINS: usize> ArrayEstimator<F, MA
     /// beam looking at `direction`, from the current average, into `out`.
     pub fn series_towards(&mut self, direction: [f32; 3], out: &mut [f32]) {
         let n = self.config.frame_len;
+        if !self.prop_fresh {
+            self.propeller_terms();
+        }
+        if self.ambient_direction.is_some() && !self.ambient_exact {
+            let mics = self.geometry.mics.len();
+            for i in 0..self.bins {
+                let a_x = self.ambient[i].a_x;
+                self.ambient[i] =
+                    AmbientTerms::new(&self.csd, i, &self.a_v[i][..mics], &a_x[..mics]);
+            }
+            self.ambient_exact = true;
+        }
         let mut beam = [Complex32::new(0.0, 0.0); MAX_BINS];
         self.inputs().beam_spectrum(direction, &mut beam[..self.bins]);
         self.inverse(&beam);
         let len = out.len().min(n / 2);
         out[..len].copy_from_slice(&self.time[..len]);
+    }
+
+    /// The fast scan's delay series (crate::array::projected) of the look at `direction`, at the
+    /// lags 1..frame_len / 2 - 2 (index i <-> lag i / fs; out[0] = 0), into `out`: what the
+    /// estimator's fan and plane search score.
+    pub fn fast_series_towards(&self, direction: [f32; 3], out: &mut [f32]) {
+        let n = self.config.frame_len;
+        let len = out.len().min(n / 2);
+        if len < 3 {
+            return;
+        }
+        out[0] = 0.0;
+        self.mic_series().look_series(direction, 1, len - 2, out);
+        out[len - 1] = 0.0;
     }
 
     /// Inverse FFT of an in-band spectrum (zero elsewhere) into `time`.
@@ -324,6 +517,7 @@ impl<F: Fft, const MAX_FRAME: usize, const MAX_BINS: usize> ArrayEstimator<F, MA
         let fs = self.config.sample_rate_hz;
         let resolves = self.geometry.resolves_direction();
         let (lo, hi) = self.lag_range;
+        let mics = self.geometry.mics.len();
         self.looks.clear();
         let elevation = self.geometry.resolves_elevation();
         let (na, ne) = match (resolves, elevation) {
@@ -340,11 +534,15 @@ impl<F: Fft, const MAX_FRAME: usize, const MAX_BINS: usize> ArrayEstimator<F, MA
                 } else {
                     axis_angles
                 };
-                let mut beam =
-                    core::mem::replace(&mut self.beam, [Complex32::new(0.0, 0.0); MAX_BINS]);
-                self.inputs().beam_spectrum(direction_from_angles(az, el), &mut beam[..self.bins]);
-                self.inverse(&beam);
-                self.beam = beam;
+                let ms = MicSeries {
+                    series: &self.series[..mics],
+                    len: n,
+                    pad: n / 4,
+                    mics_samples: &self.mic_samples[..mics],
+                    props: &self.props[..self.geometry.propellers.len()],
+                    samples_per_m: fs / self.geometry.sound_speed_m_s,
+                };
+                ms.look_series(direction_from_angles(az, el), lo - 1, hi + 1, &mut self.time);
                 let (value, lag_bins, psr) = scan::series_peak(&self.time[..n / 2], lo, hi);
                 // MAX_LOOKS bounds the fan (validated): cannot fail.
                 let _ = self.looks.push(LookPeak {
@@ -396,17 +594,36 @@ impl<F: Fft, const MAX_FRAME: usize, const MAX_BINS: usize> ArrayEstimator<F, MA
             elevation_rad: best.elevation_rad + if resolves { de * step } else { 0.0 },
             ..best
         };
-        let mut beam = core::mem::replace(&mut self.beam, [Complex32::new(0.0, 0.0); MAX_BINS]);
-        let mut refined =
-            scan::refine(&self.inputs(), start, step, false, n, &mut beam[..self.bins]);
-        self.beam = beam;
+        let mut refined = {
+            let ms = self.mic_series();
+            scan::refine(
+                |az, el, lag| ms.response(direction_from_angles(az, el), lag),
+                start,
+                step,
+                false,
+            )
+        };
         refined.curvature[0] = curv_a;
         refined.curvature[1] = curv_e;
         let arrival = direction_from_angles(refined.azimuth_rad, refined.elevation_rad);
         let lag_bins = refined.lag_bins.clamp(lo as f32, hi as f32);
         let peak_delay_s = lag_bins / fs;
         let plane = if resolves {
-            let (plane, curvature) = self.best_plane(arrival, peak_delay_s, step);
+            // A second lag reading: the best look (by PSR) whose peak lag is elsewhere and that
+            // stands out nearly as much. A turned wall puts the near and the far propellers'
+            // images at two lags, and the looks on either side peak at one each.
+            let other = self
+                .looks
+                .iter()
+                .filter(|l| {
+                    let apart = libm::fabsf(l.lag_bins - lag_bins);
+                    apart > OTHER_LAG_MIN_BINS
+                        && apart <= OTHER_LAG_MAX_BINS
+                        && l.psr >= OTHER_LAG_MIN_PSR_SHARE * best.psr
+                })
+                .max_by(|a, b| a.psr.total_cmp(&b.psr))
+                .map(|l| l.lag_bins.clamp(lo as f32, hi as f32) / fs);
+            let (plane, curvature) = self.best_plane(arrival, peak_delay_s, other, step);
             // The angles' curvatures are the plane score's (the PSR grid's only seed it).
             refined.curvature[0] = curvature[0];
             refined.curvature[1] = curvature[1];
@@ -458,59 +675,92 @@ impl<F: Fft, const MAX_FRAME: usize, const MAX_BINS: usize> ArrayEstimator<F, MA
     /// The wall plane behind the peak (arrival, delay). The peak's direction is the broad main
     /// lobe of a small array over several propeller images, and its lag may be the image of
     /// one pair only (a near or turned wall separates the pairs' lags); the plane whose
-    /// predicted images the beams hear best ([`scan::plane_score`], sharp in the normal's
+    /// predicted images the beams hear best ([`MicSeries::plane_score`], sharp in the normal's
     /// azimuth) is searched over the fan's azimuths and those lag readings, then refined over
     /// (azimuth, elevation, distance).
     fn best_plane(
-        &mut self,
+        &self,
         arrival: [f32; 3],
         delay_s: f32,
+        other_delay_s: Option<f32>,
         step_rad: f32,
     ) -> (WallPlane, [f32; 2]) {
-        let n = self.config.frame_len;
         let fs = self.config.sample_rate_hz;
         let (na, _) = self.config.fan_counts();
-        let mut beam = core::mem::replace(&mut self.beam, [Complex32::new(0.0, 0.0); MAX_BINS]);
-        let inputs = self.inputs();
-        let scratch = &mut beam[..self.bins];
+        let ms = self.mic_series();
+        let score = |normal: [f32; 3], d: f32| ms.plane_score(normal, d);
         let (_, el) = angles_from_direction(arrival);
-        let mut best = wall::fit_wall(&self.geometry, arrival, delay_s);
-        let mut best_score =
-            scan::plane_score(&inputs, best.normal, best.distance_m, fs, n, scratch);
         // Every fan azimuth (at the peak's elevation) as the normal, each with the distances at
-        // which the weighted model or one propeller's image has the peak's lag.
+        // which one propeller's image has the peak's lag, and their mean weighted as the echo
+        // model weighs the propellers (the model's own root lies between them): the best per
+        // azimuth.
         let fine = step_rad / PLANE_SEARCH_SUBSTEPS as f32;
         let half = (na / 2) * PLANE_SEARCH_SUBSTEPS;
+        let lags = [Some(delay_s * fs), other_delay_s.map(|d| d * fs)];
+        let mut per_azimuth: heapless::Vec<
+            (f32, WallPlane),
+            { MAX_LOOKS * PLANE_SEARCH_SUBSTEPS },
+        > = heapless::Vec::new();
         for ia in 0..=2 * half {
             let az = (ia as f32 - half as f32) * fine;
             let normal = direction_from_angles(az, el);
-            let props = self.geometry.propellers.len();
-            for p in 0..=props {
-                let d = if p == props {
-                    self.geometry.distance_from_delay_m(normal, delay_s)
-                } else {
-                    self.geometry.distance_for_propeller_m(p, normal, delay_s)
-                };
-                let score = scan::plane_score(&inputs, normal, d, fs, n, scratch);
-                if score > best_score {
-                    (best, best_score) = (WallPlane { normal, distance_m: d }, score);
+            let mut best = (f32::NEG_INFINITY, WallPlane { normal, distance_m: 0.0 });
+            for lag in lags.iter().flatten() {
+                let (mut sum, mut weights) = (0.0f32, 0.0f32);
+                for p in 0..self.geometry.propellers.len() {
+                    let (d, w) = ms.distance_for_propeller(p, normal, *lag);
+                    (sum, weights) = (sum + w * d, weights + w);
+                    let value = score(normal, d);
+                    if value > best.0 {
+                        best = (value, WallPlane { normal, distance_m: d });
+                    }
+                }
+                if weights > 0.0 {
+                    let d = sum / weights;
+                    let value = score(normal, d);
+                    if value > best.0 {
+                        best = (value, WallPlane { normal, distance_m: d });
+                    }
                 }
             }
+            // MAX_LOOKS x SUBSTEPS bounds the grid (the fan is validated): cannot fail.
+            let _ = per_azimuth.push(best);
         }
-        let (az, el) = angles_from_direction(best.normal);
+        // The plane score is sharp in distance and the candidates' distances are only the
+        // peak lag's readings, so the grid's best is not always the best plane (two propeller
+        // groups' images at two lags give two near-equal candidates, often mirrored): the
+        // azimuth grid's best local maxima are each refined, and the best refined plane wins.
+        let mut seeds: heapless::Vec<(f32, WallPlane), PLANE_REFINE_SEEDS> = heapless::Vec::new();
+        let fitted = wall::fit_wall(&self.geometry, arrival, delay_s);
+        let _ = seeds.push((score(fitted.normal, fitted.distance_m), fitted));
+        let count = per_azimuth.len();
+        let mut maxima: heapless::Vec<(f32, WallPlane), { MAX_LOOKS * PLANE_SEARCH_SUBSTEPS }> =
+            heapless::Vec::new();
+        for i in 0..count {
+            let v = per_azimuth[i].0;
+            let left = if i > 0 { per_azimuth[i - 1].0 } else { f32::NEG_INFINITY };
+            let right = if i + 1 < count { per_azimuth[i + 1].0 } else { f32::NEG_INFINITY };
+            if v.is_finite() && v >= left && v >= right {
+                let _ = maxima.push(per_azimuth[i]);
+            }
+        }
+        maxima.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
+        for m in maxima.iter().take(PLANE_REFINE_SEEDS - 1) {
+            let _ = seeds.push(*m);
+        }
         let step_m = 0.5 * self.geometry.sound_speed_m_s / fs;
         let elevation = self.geometry.resolves_elevation();
-        let ([az, el, d], curvature) = scan::refine_plane(
-            &inputs,
-            (az, el, best.distance_m),
-            0.5 * fine,
-            step_m,
-            elevation,
-            fs,
-            n,
-            scratch,
-        );
-        self.beam = beam;
+        let mut best: Option<(f32, [f32; 3], [f32; 3])> = None;
+        for (_, seed) in &seeds {
+            let (az, el) = angles_from_direction(seed.normal);
+            let (x, curvature) =
+                scan::refine_plane(score, (az, el, seed.distance_m), 0.5 * fine, step_m, elevation);
+            let value = score(direction_from_angles(x[0], x[1]), x[2]);
+            if best.is_none_or(|b| value > b.0) {
+                best = Some((value, x, curvature));
+            }
+        }
+        let (_, [az, el, d], curvature) = best.unwrap_or((0.0, [0.0, 0.0, 0.0], [0.0; 3]));
         (
             WallPlane { normal: direction_from_angles(az, el), distance_m: d },
             [curvature[0], curvature[1]],
@@ -518,9 +768,27 @@ impl<F: Fft, const MAX_FRAME: usize, const MAX_BINS: usize> ArrayEstimator<F, MA
     }
 }
 
+/// A look's peak lag counts as a second reading when it is this far from the best look's (bins).
+const OTHER_LAG_MIN_BINS: f32 = 3.0;
+/// ... and at most this far: the lag spread of one wall's propeller images (the paper's vehicle:
+/// 13 bins for a wall turned 22.5 deg at 0.3 m).
+const OTHER_LAG_MAX_BINS: f32 = 24.0;
+/// ... and when its look's PSR is at least this share of the best look's (a far wall's looks
+/// have weak side peaks that are no echo).
+const OTHER_LAG_MIN_PSR_SHARE: f32 = 0.85;
+
+/// Plane seeds refined per frame: the wall fitted to the peak, and the azimuth grid's best
+/// local maxima.
+const PLANE_REFINE_SEEDS: usize = 4;
+
 /// The plane search's azimuth grid is the fan's step divided by this: the plane score is only
 /// a few degrees wide (a wrong normal moves each propeller image's lag by samples).
 const PLANE_SEARCH_SUBSTEPS: usize = 3;
+
+/// The ambient direction is measured on the first frame and every this many after it, and held
+/// in between: it moves slowly, and the CSD average it is measured on spans about 1 / csd_alpha
+/// (6) frames.
+const AMBIENT_EVERY_FRAMES: u32 = 2;
 
 /// Lowest lag bin searched: the zero-lag peak of the direct sound and its first side lobes.
 const PEAK_GUARD: usize = 4;

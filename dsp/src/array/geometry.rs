@@ -16,6 +16,10 @@ pub const MIN_MICS: usize = 2;
 const COLLINEAR_TOLERANCE_M: f32 = 1e-3;
 /// Bisection steps of the lag -> distance inverse: 2^-40 of the bracket, far below f32.
 const INVERSE_BISECTION_STEPS: usize = 40;
+/// Most regula falsi steps inside the propellers' own distances, and the lag error it stops at
+/// (1 ns: 0.2 um of distance).
+const BRACKET_STEPS: usize = 16;
+const LAG_TOLERANCE_S: f32 = 1e-9;
 
 /// Mics and propellers of one vehicle with an array. FRD body frame, metres.
 #[derive(Clone, Debug, PartialEq)]
@@ -220,14 +224,66 @@ impl ArrayGeometry {
         (model, 1.0 / (direct_m * echo_m))
     }
 
-    /// The distance along `normal` at which propeller `index`'s own echo lag is `delay_s`.
+    /// The distance along `normal` at which propeller `index`'s own echo lag is `delay_s`: with
+    /// s the propeller from the centre, the image's path |s|^2 + 4 d (d - n.s) = L^2 (L the
+    /// echo path |s| + c delay) gives d = (n.s + sqrt((n.s)^2 + L^2 - |s|^2)) / 2.
     pub fn distance_for_propeller_m(&self, index: usize, normal: [f32; 3], delay_s: f32) -> f32 {
-        self.invert_lag(|d| self.echo_of(index, normal, d).0.delay_s, delay_s)
+        if !delay_s.is_finite() || delay_s <= 0.0 {
+            return 0.0;
+        }
+        let s = sub(self.propellers[index], self.centre());
+        let ns = dot(normal, s);
+        let direct = norm(s);
+        let path = direct + delay_s * self.sound_speed_m_s;
+        let disc = ns * ns + (path - direct) * (path + direct);
+        (0.5 * (ns + libm::sqrtf(disc.max(0.0)))).max(0.0)
     }
 
     /// The distance along `normal` whose echo lag is `delay_s` (0 at or below a touching wall's).
+    /// The weighted lag lies between the propellers' own lags, so the root lies between their
+    /// own distances ([`Self::distance_for_propeller_m`]): regula falsi in that bracket.
     pub fn distance_from_delay_m(&self, normal: [f32; 3], delay_s: f32) -> f32 {
-        self.invert_lag(|d| self.echo(normal, d).delay_s, delay_s)
+        let lag = |d: f32| self.echo(normal, d).delay_s;
+        // At d = 0 every image is as far as its propeller: lag 0.
+        if !delay_s.is_finite() || delay_s <= 0.0 {
+            return 0.0;
+        }
+        let (mut low, mut high) = (f32::INFINITY, 0.0f32);
+        for p in 0..self.propellers.len() {
+            let d = self.distance_for_propeller_m(p, normal, delay_s);
+            (low, high) = (low.min(d), high.max(d));
+        }
+        if !(low <= high && lag(low) <= delay_s && lag(high) >= delay_s) {
+            return self.invert_lag(lag, delay_s);
+        }
+        // Regula falsi (Illinois): the lag is nearly linear in d across the bracket.
+        let (mut fa, mut fb) = (lag(low) - delay_s, lag(high) - delay_s);
+        if fb - fa <= 0.0 {
+            return 0.5 * (low + high);
+        }
+        let mut side = 0i8;
+        let mut x = 0.5 * (low + high);
+        for _ in 0..BRACKET_STEPS {
+            x = (low * fb - high * fa) / (fb - fa);
+            let fx = lag(x) - delay_s;
+            if libm::fabsf(fx) <= LAG_TOLERANCE_S || high - low <= f32::EPSILON * high {
+                break;
+            }
+            if fx > 0.0 {
+                (high, fb) = (x, fx);
+                if side == -1 {
+                    fa *= 0.5;
+                }
+                side = -1;
+            } else {
+                (low, fa) = (x, fx);
+                if side == 1 {
+                    fb *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        x
     }
 
     /// The d >= 0 where the increasing `lag(d)` reaches `delay_s`, by bisection.

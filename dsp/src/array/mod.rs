@@ -10,6 +10,7 @@ pub mod estimator;
 pub mod geometry;
 #[cfg(feature = "toml")]
 pub mod geometry_file;
+pub(crate) mod projected;
 pub mod scan;
 pub mod steering;
 pub mod wall;

@@ -90,14 +90,6 @@ impl<const B: usize> BeamInputs<'_, B> {
             *o = if c.is_finite() { c * w } else { Complex32::new(0.0, 0.0) };
         }
     }
-
-    /// f(tau) of a beam spectrum at lag `lag_bins` (fractional), n = frame length.
-    pub(crate) fn response(&self, spectrum: &[Complex32], lag_bins: f32, n: usize) -> f32 {
-        let step = core::f64::consts::TAU * f64::from(lag_bins) / n as f64;
-        let mut ph = Phasor::new(step * self.k_lo as f64, step);
-        let sum: f32 = spectrum.iter().map(|w| (*w * ph.next_value()).re).sum();
-        2.0 * sum / n as f32
-    }
 }
 
 /// Highest peak of `series[lo..=hi]`, with its parabolic offset and PSR.
@@ -129,21 +121,15 @@ pub(crate) struct Refined {
 
 /// Coordinate-wise parabolic ascent from `start` with first steps `step_rad` (angles) and half a
 /// bin (lag); `scratch` holds one beam spectrum.
-pub(crate) fn refine<const B: usize>(
-    inputs: &BeamInputs<'_, B>,
+pub(crate) fn refine(
+    eval: impl Fn(f32, f32, f32) -> f32,
     start: LookPeak,
     step_rad: f32,
     angles: bool,
-    n: usize,
-    scratch: &mut [Complex32],
 ) -> Refined {
     let (mut az, mut el, mut lag) = (start.azimuth_rad, start.elevation_rad, start.lag_bins);
     let mut h = [step_rad * 0.5, step_rad * 0.5, 0.5];
     let mut curvature = [0.0f32; 3];
-    let eval = |az: f32, el: f32, lag: f32, scratch: &mut [Complex32]| {
-        inputs.beam_spectrum(direction_from_angles(az, el), scratch);
-        inputs.response(scratch, lag, n)
-    };
     for _ in 0..REFINE_ROUNDS {
         let coords = if angles { 0..3 } else { 2..3 };
         for c in coords {
@@ -155,15 +141,15 @@ pub(crate) fn refine<const B: usize>(
             let x0 = [az, el, lag][c];
             let f0 = {
                 let (a, e, l) = at(x0);
-                eval(a, e, l, scratch)
+                eval(a, e, l)
             };
             let fm = {
                 let (a, e, l) = at(x0 - h[c]);
-                eval(a, e, l, scratch)
+                eval(a, e, l)
             };
             let fp = {
                 let (a, e, l) = at(x0 + h[c]);
-                eval(a, e, l, scratch)
+                eval(a, e, l)
             };
             let den = fm - 2.0 * f0 + fp;
             curvature[c] = if f0 > 0.0 { (-den / (h[c] * h[c] * f0)).max(0.0) } else { 0.0 };
@@ -188,64 +174,31 @@ pub(crate) fn refine<const B: usize>(
     Refined { azimuth_rad: az, elevation_rad: el, lag_bins: lag, curvature }
 }
 
-/// How well the plane (unit `normal`, `distance_m`) explains the beams: the sum over propellers,
-/// weighted as in [`ArrayGeometry::echo`], of the response of the beam looking at that
-/// propeller's image, at that image's lag. `scratch` holds one beam spectrum.
-pub(crate) fn plane_score<const B: usize>(
-    inputs: &BeamInputs<'_, B>,
-    normal: [f32; 3],
-    distance_m: f32,
-    sample_rate_hz: f32,
-    n: usize,
-    scratch: &mut [Complex32],
-) -> f32 {
-    let mut sum = 0.0f32;
-    for p in 0..inputs.geometry.propellers.len() {
-        let (echo, weight) = inputs.geometry.echo_of(p, normal, distance_m);
-        inputs.beam_spectrum(echo.direction, scratch);
-        sum += weight * inputs.response(scratch, echo.delay_s * sample_rate_hz, n);
-    }
-    sum
-}
-
-/// Coordinate-wise parabolic ascent of [`plane_score`] over the normal's azimuth and elevation
+/// Coordinate-wise parabolic ascent of the plane score (crate::array::projected::MicSeries::plane_score) over the normal's azimuth and elevation
 /// (first steps `step_rad`; the elevation only with `elevation`) and the distance (first step
 /// `step_m`), from `start`: the end point and the curvatures -f''/f there (rad^-2, rad^-2, m^-2).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn refine_plane<const B: usize>(
-    inputs: &BeamInputs<'_, B>,
+pub(crate) fn refine_plane(
+    score: impl Fn([f32; 3], f32) -> f32,
     start: (f32, f32, f32),
     step_rad: f32,
     step_m: f32,
     elevation: bool,
-    sample_rate_hz: f32,
-    n: usize,
-    scratch: &mut [Complex32],
 ) -> ([f32; 3], [f32; 3]) {
     let mut x = [start.0, start.1, start.2];
     let mut curvature = [0.0f32; 3];
     let mut h = [step_rad, step_rad, step_m];
-    let score = |x: [f32; 3], scratch: &mut [Complex32]| {
-        plane_score(
-            inputs,
-            direction_from_angles(x[0], x[1]),
-            x[2].max(0.0),
-            sample_rate_hz,
-            n,
-            scratch,
-        )
-    };
+    let score = |x: [f32; 3]| score(direction_from_angles(x[0], x[1]), x[2].max(0.0));
     for _ in 0..PLANE_ROUNDS {
         for c in 0..3 {
             if c == 1 && !elevation {
                 continue;
             }
-            let f0 = score(x, scratch);
+            let f0 = score(x);
             let mut xm = x;
             xm[c] -= h[c];
             let mut xp = x;
             xp[c] += h[c];
-            let (fm, fp) = (score(xm, scratch), score(xp, scratch));
+            let (fm, fp) = (score(xm), score(xp));
             let den = fm - 2.0 * f0 + fp;
             curvature[c] = if f0 > 0.0 { (-den / (h[c] * h[c] * f0)).max(0.0) } else { 0.0 };
             let shift = if den < 0.0 {
