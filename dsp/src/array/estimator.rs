@@ -779,7 +779,7 @@ const OTHER_LAG_MIN_PSR_SHARE: f32 = 0.85;
 
 /// Plane seeds refined per frame: the wall fitted to the peak, and the azimuth grid's best
 /// local maxima.
-const PLANE_REFINE_SEEDS: usize = 4;
+const PLANE_REFINE_SEEDS: usize = 3;
 
 /// The plane search's azimuth grid is the fan's step divided by this: the plane score is only
 /// a few degrees wide (a wrong normal moves each propeller image's lag by samples).
