@@ -60,7 +60,8 @@ array_row="$(bench_row "array, 4 mics" "$WORK/bench4.wav" --geometry "$ARRAY_GEO
     echo 'The 4-mic path: `propsonar estimate FILE --geometry '"$ARRAY_GEOMETRY"'` over a '"${DURATION_S}"' s'
     echo "4-channel 16-bit 44.1 kHz file (the 35 mm square, recorded props, snr20, the wall 0.5 m away"
     echo "turned 20 deg right), the array estimator with its defaults (N = 2048, fan +-60 x +-30 deg in 15 deg"
-    echo "steps, null-steering beams, ambient null; one estimate per frame). Target (issue 16): >= 300x."
+    echo "steps, null-steering form, ambient null, the fast scan of dsp/src/array/projected.rs; one estimate"
+    echo "per frame). Target (issue 16): >= 300x."
     echo
     echo "| path | best CPU s | median CPU s | x real time (best) | x real time (median) | best wall s |"
     echo "|---|---|---|---|---|---|"

@@ -100,6 +100,9 @@ pub struct ArrayEstimator<
     /// The steering vectors of the fast scan's propeller-beam nulls per bin
     /// (crate::array::projected::NULL_FRACTIONS) and that beam for the ambient direction `q_for`.
     nulls: [[[Complex32; MAX_MICS]; projected::NULLS]; MAX_BINS],
+    /// Nulls in use: NULLS across the fan, or 1 (the axis look) where the array cannot resolve
+    /// a direction (it has one look).
+    null_count: usize,
     q: [[Complex32; MAX_MICS]; MAX_BINS],
     q_for: Option<Option<[f32; 3]>>,
     looks: heapless::Vec<LookPeak, MAX_LOOKS>,
@@ -193,6 +196,7 @@ impl<F: Fft, const MAX_FRAME: usize, const MAX_BINS: usize> ArrayEstimator<F, MA
             mic_samples: [[0.0; 3]; MAX_MICS],
             props: [[0.0; 4]; MAX_PROPELLERS],
             nulls: [[[Complex32::new(0.0, 0.0); MAX_MICS]; projected::NULLS]; MAX_BINS],
+            null_count: if geometry.resolves_direction() { projected::NULLS } else { 1 },
             q: [[Complex32::new(0.0, 0.0); MAX_MICS]; MAX_BINS],
             q_for: None,
             looks: heapless::Vec::new(),
@@ -200,8 +204,11 @@ impl<F: Fft, const MAX_FRAME: usize, const MAX_BINS: usize> ArrayEstimator<F, MA
         let mics = geometry.mics.len();
         let centre_leads = steering::plane_leads_s(geometry, [1.0, 0.0, 0.0]);
         let half_fan = config.fan_azimuth_deg.to_radians();
-        let null_leads = projected::NULL_FRACTIONS
-            .map(|f| steering::plane_leads_s(geometry, direction_from_angles(f * half_fan, 0.0)));
+        let resolves = geometry.resolves_direction();
+        let null_leads = projected::NULL_FRACTIONS.map(|f| {
+            let u = if resolves { direction_from_angles(f * half_fan, 0.0) } else { axis };
+            steering::plane_leads_s(geometry, u)
+        });
         let rear_leads = steering::plane_leads_s(geometry, [-1.0, 0.0, 0.0]);
         let mut a_rear = [Complex32::new(0.0, 0.0); MAX_MICS];
         for (i, t) in taper.iter().enumerate().take(bins) {
@@ -340,7 +347,7 @@ impl<F: Fft, const MAX_FRAME: usize, const MAX_BINS: usize> ArrayEstimator<F, MA
                 self.q[i] = projected::propeller_beam(
                     self.config.beam_form,
                     &self.a_v[i][..mics],
-                    &self.nulls[i],
+                    &self.nulls[i][..self.null_count],
                     ambient.then_some(&self.ambient[i].a_x[..mics]),
                     self.config.loading,
                 );

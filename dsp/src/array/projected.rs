@@ -12,8 +12,8 @@
 //!   f(u, tau) = sum_m G_m(tau - lead_m(u)),  G_m = the inverse FFT of weight x y_m / trace R,
 //!
 //! M inverse FFTs per frame, then M interpolations (four-point Lagrange) per (look, lag). What
-//! this drops against the exact pair: the propeller beam's null at each look u (q nulls the
-//! fan's centre instead, so the two agree there), and the exact per-look scale M'/det(u), here
+//! this drops against the exact pair: the propeller beam's null at each look u (q nulls three
+//! directions across the fan instead), and the exact per-look scale M'/det(u), here
 //! taken at the fan's centre for every look (a spectral weight). Delay-and-sum without the
 //! ambient null is exact: C_u = a_u^H R a_v / M^2. The exact beams stay for
 //! `ArrayEstimator::series_towards` (the eval's maps).
@@ -28,20 +28,22 @@ use super::steering::{AmbientTerms, BeamForm};
 
 /// Directions (azimuths, as fractions of the fan's half-width, elevation 0) at which the fast
 /// scan's propeller beam has nulls. The exact pair's propeller beam nulls each look; one fixed
-/// beam nulls the fan's centre, where a small array's looks all sit in the main lobe (three
-/// nulls at -0.5, 0, +0.5 measured no better in `propsonar eval --quick --only array`: azimuth
-/// RMS 28.3 / 18.8 deg against 30.5 / 17.2, snr20 / hard).
-pub(crate) const NULL_FRACTIONS: [f32; NULLS] = [0.0];
-pub(crate) const NULLS: usize = 1;
+/// beam nulls the fan's sector instead, so that the echo a look hears is not also in the
+/// propeller beam (with tonal propellers that echo's own correlation repeats over every lag).
+/// Measured with `propsonar eval --quick --only array`: a wall turned 45 deg at 0.3 m comes out
+/// 2.7 deg off with these three nulls, 29.5 deg with the centre's alone.
+pub(crate) const NULL_FRACTIONS: [f32; NULLS] = [-0.5, 0.0, 0.5];
+pub(crate) const NULLS: usize = 3;
 
 /// The fixed propeller beam q of one bin: unit response at the propellers (a_v), nulls at the
-/// `nulls` steering vectors ([`NULL_FRACTIONS`]) and at the ambient direction (a_x) when it is
+/// `nulls` steering vectors ([`NULL_FRACTIONS`], or the one look of an array that does not
+/// resolve directions) and at the ambient direction (a_x) when it is
 /// nulled; the minimum-norm solution with the Gram matrix loaded by `loading`. Delay-and-sum
 /// without the ambient null: q = a_v.
 pub(crate) fn propeller_beam(
     form: BeamForm,
     a_v: &[Complex32],
-    nulls: &[[Complex32; MAX_MICS]; NULLS],
+    nulls: &[[Complex32; MAX_MICS]],
     a_x: Option<&[Complex32]>,
     loading: f32,
 ) -> [Complex32; MAX_MICS] {
@@ -55,7 +57,7 @@ pub(crate) fn propeller_beam(
     for (c, n) in cols.iter_mut().skip(1).zip(nulls) {
         *c = &n[..mics];
     }
-    let mut k = 1 + NULLS;
+    let mut k = 1 + nulls.len().min(NULLS);
     if let Some(x) = a_x {
         cols[k] = x;
         k += 1;

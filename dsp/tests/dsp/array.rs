@@ -134,10 +134,11 @@ fn bad_configs_and_frames_are_refused() {
     assert!(!silent.detected && silent.distance_m.is_finite());
 }
 
-/// At the fan's centre the fast scan's propeller beam nulls the look exactly as the exact pair
-/// does, so the two delay series agree up to the fast scan's cubic interpolation.
+/// Delay-and-sum without the ambient null is linear in the look's steering vector, so the fast
+/// scan (per-mic series, interpolated) gives the exact beam's delay series for any look, up to
+/// the cubic interpolation: the leads' signs, the scale and the lag convention all agree.
 #[test]
-fn the_fast_scan_matches_the_exact_null_steering_beam_at_the_fan_centre() {
+fn the_fast_scan_equals_the_exact_delay_and_sum_beam_in_every_look() {
     let g = square_geometry(0.035);
     let (normal, d) = (direction_from_angles(30f32.to_radians(), 0.0), 0.3);
     let pair = g.to_pair().unwrap_or_else(Geometry::paper_vehicle);
@@ -147,22 +148,29 @@ fn the_fast_scan_matches_the_exact_null_steering_beam_at_the_fan_centre() {
     };
     let mics: Vec<[f64; 3]> = g.mics.iter().map(|m| m.map(f64::from)).collect();
     let audio = render_array(&spec, &mics, Some((normal.map(f64::from), d)));
-    let config = ArrayConfig { ambient_null: false, ..ArrayConfig::default() };
+    let config = ArrayConfig {
+        ambient_null: false,
+        beam_form: BeamForm::DelayAndSum,
+        ..ArrayConfig::default()
+    };
     let mut est = Box::new(Small::new(config, &g).expect("valid"));
     for f in 0..FRAMES {
         let frames: Vec<&[f32]> = audio.iter().map(|ch| &ch[f * FRAME..(f + 1) * FRAME]).collect();
         est.process_frame(&frames).expect("frame");
     }
-    let (mut exact, mut fast) = (vec![0.0f32; FRAME / 2], vec![0.0f32; FRAME / 2]);
-    est.series_towards([1.0, 0.0, 0.0], &mut exact);
-    est.fast_series_towards([1.0, 0.0, 0.0], &mut fast);
-    let top = exact[4..].iter().fold(0.0f32, |m, v| m.max(v.abs()));
-    for lag in 4..FRAME / 2 - 1 {
-        assert!(
-            (exact[lag] - fast[lag]).abs() < 0.03 * top,
-            "seed {SEED} lag {lag}: exact {} fast {} (max {top})",
-            exact[lag],
-            fast[lag]
-        );
+    for (az, el) in [(0.0f32, 0.0f32), (30.0, 0.0), (-45.0, 0.0), (60.0, 10.0), (170.0, -20.0)] {
+        let u = direction_from_angles(az.to_radians(), el.to_radians());
+        let (mut exact, mut fast) = (vec![0.0f32; FRAME / 2], vec![0.0f32; FRAME / 2]);
+        est.series_towards(u, &mut exact);
+        est.fast_series_towards(u, &mut fast);
+        let top = exact[4..].iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        for lag in 4..FRAME / 2 - 1 {
+            assert!(
+                (exact[lag] - fast[lag]).abs() < 0.03 * top,
+                "seed {SEED} look ({az}, {el}) lag {lag}: exact {} fast {} (max {top})",
+                exact[lag],
+                fast[lag]
+            );
+        }
     }
 }
