@@ -152,3 +152,43 @@ async fn frames_of_a_link_that_goes_away_are_still_routed() {
     assert_eq!(got, (0..FRAMES).collect::<Vec<u8>>(), "every frame, in order");
     router.shutdown().await;
 }
+
+/// `listen`'s shutdown on a multi-thread runtime (as `propsonar listen` runs it): the sensor's
+/// last frames are handed over, its sender dropped, and the router shut down at once, while the
+/// machine is busy (here: a worker blocked for a while, as an overloaded machine deschedules
+/// one). Every frame still reaches the ground station, every time.
+#[test]
+fn frames_handed_over_right_before_a_shutdown_on_a_busy_multi_thread_runtime_all_arrive() {
+    const ROUNDS: usize = 40;
+    const LAST: u8 = 20;
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .expect("runtime");
+    for round in 0..ROUNDS {
+        let got = runtime.block_on(async {
+            let router = router(None);
+            let mut gcs = router.add_internal_link("gcs").await.expect("router runs");
+            let sensor = router.add_internal_link("sensor").await.expect("router runs");
+            let tx = sensor.tx.clone();
+            drop(sensor);
+            // The sensor's last frames from a thread of its own (listen's estimator), then its
+            // sender dropped; a worker is held up meanwhile.
+            let producer = std::thread::spawn(move || {
+                for seq in 0..LAST {
+                    tx.blocking_send(heartbeat(seq, 1, 158)).expect("room");
+                }
+            });
+            tokio::spawn(async { std::thread::sleep(Duration::from_millis(30)) });
+            producer.join().expect("producer");
+            router.shutdown().await;
+            let mut got = Vec::new();
+            while let Some(frame) = gcs.rx.recv().await {
+                got.push(frame[4]);
+            }
+            got
+        });
+        assert_eq!(got, (0..LAST).collect::<Vec<u8>>(), "round {round}: every frame, in order");
+    }
+}

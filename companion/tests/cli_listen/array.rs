@@ -44,6 +44,7 @@ fn an_array_sends_the_oriented_reading_the_sectors_and_the_angle() {
         .to_string();
     let socket = UdpSocket::bind("127.0.0.1:0").expect("bind");
     socket.set_read_timeout(Some(Duration::from_millis(200))).expect("timeout");
+    let port = socket.local_addr().expect("addr").port();
     let link = format!("udp-client:{}", socket.local_addr().expect("addr"));
     // Read the datagrams while listen runs (the socket's queue could overflow otherwise), until
     // listen has ended and the socket is quiet.
@@ -100,7 +101,12 @@ fn an_array_sends_the_oriented_reading_the_sectors_and_the_angle() {
             _ => {}
         }
     }
-    assert_eq!((ranges.len(), sectors.len()), (rows, rows), "one of each per estimate");
+    assert_eq!(
+        (ranges.len(), sectors.len()),
+        (rows, rows),
+        "one of each per estimate (datagrams the test's socket dropped, from /proc/net/udp: {:?})",
+        udp_drops(port)
+    );
     // After the first second (the average settles), the angle is the scene's.
     let settled = |v: &[f64]| v[v.len() / 2..].to_vec();
     let near = |v: &[f64], tol: f64| v.iter().filter(|a| (*a - AZIMUTH_DEG).abs() <= tol).count();
@@ -112,4 +118,16 @@ fn an_array_sends_the_oriented_reading_the_sectors_and_the_angle() {
     let s = settled(&sectors);
     assert!(near(&s, 5.0) * 10 >= s.len() * 8, "nearest sectors {s:?}");
     assert!(err.contains("53 estimates"), "{err}");
+}
+
+/// Datagrams the kernel dropped on the IPv4 UDP socket bound to `port` (a full receive queue),
+/// from /proc/net/udp's last column; `None` where that file is not there (not Linux).
+fn udp_drops(port: u16) -> Option<u64> {
+    let table = std::fs::read_to_string("/proc/net/udp").ok()?;
+    let local = format!(":{port:04X}");
+    table.lines().skip(1).find_map(|line| {
+        let fields: Vec<&str> = line.split_whitespace().collect();
+        fields.get(1).filter(|addr| addr.ends_with(&local))?;
+        fields.last()?.parse().ok()
+    })
 }
