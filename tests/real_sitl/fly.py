@@ -37,20 +37,34 @@ PX4_EXTERNAL_VISION = {
     "EKF2_EV_CTRL": "7",     # fuse external vision horizontal and vertical position, velocity
     "EKF2_HGT_REF": "3",     # height reference: vision
     "EKF2_GPS_CTRL": "0",    # no GPS fusion (the origin comes from SET_GPS_GLOBAL_ORIGIN)
-    "EKF2_EVP_NOISE": "0.01",  # the rig's position noise is 1 mm; 0.01 m is the smallest allowed
-    # EKF2's output follows its delayed-horizon state with these time constants (0.25 s by
-    # default): on SIH its estimate then lagged the truth by 0.25-0.3 s (median error 30 mm, the
-    # hover swaying +-0.2 m); at 0.1 s and a 40 ms horizon the lag is about 0.12 s (13 mm)
-    "EKF2_TAU_POS": "0.1",
-    "EKF2_TAU_VEL": "0.1",
+    # the rig's position is good to a few mm (mocap.py: 1 mm noise on the smoothed truth), its
+    # velocity is SIH's true one in cm/s steps; below the metadata minimums (0.01), which PX4
+    # does not enforce
+    "EKF2_EVP_NOISE": "0.005",
+    "EKF2_EVV_NOISE": "0.01",
+    # SIH's IMU noise is hard-coded, per 250 Hz sample, from a fixed-wing aerobatics paper: accel
+    # 0.5/1.7/1.4 m/s^2 (x/y/z), gyro 0.14/0.07/0.03 rad/s while the motors run
+    # (simulator_sih/sih.cpp). With EKF2_ACC_NOISE's 0.35 EKF2 trusts that accelerometer, and its
+    # output predictor integrates it for EKF2_TAU_VEL (0.25 s): the east velocity estimate was off
+    # by 5-7 cm/s (std, ulog against SIH's ground truth), and the position loop chased it. The
+    # accelerometer's real noise, and an output that follows the fused state within 15-30 ms
+    # (tests/real_sitl/hover_probe.py: east error 2.9 cm/s, true speed median 2 cm/s)
+    "EKF2_ACC_NOISE": "2.0",
+    "EKF2_TAU_POS": "0.03",
+    "EKF2_TAU_VEL": "0.015",
     "EKF2_DELAY_MAX": "40",
-    # SIH's hover on those still swayed 0.13-0.35 m over 25 s in AUTO.LOITER (0.8-1.4 m on GPS);
-    # a stiffer velocity loop (defaults 1.8 and 0.4) brings it to 0.11-0.14 m
-    "MPC_XY_VEL_P_ACC": "3.0",
-    "MPC_XY_VEL_I_ACC": "2.0",
+    # PX4's default position loop (MPC_XY_P 0.95, velocity P/I/D 1.8/0.4/0.2) lets SIH's hover
+    # sway +-40 mm (north, p5-p95) around a steady OFFBOARD target on this rig; stiffer: +-10 mm.
+    # No velocity D: on SIH's noisy velocity estimate it made the acceleration setpoint jitter
+    # (1.6 m/s^2 std with D 0.6) and the vehicle with it
+    "MPC_XY_P": "2.5",
+    "MPC_XY_VEL_P_ACC": "5.0",
+    "MPC_XY_VEL_I_ACC": "3.0",
+    "MPC_XY_VEL_D_ACC": "0.0",
 }
 # PX4's MAVLink instance that streams the true state to the mocap rig, and the rig's port.
 PX4_MOCAP_LINK_PORT, MOCAP_PORT = 19460, 19420
+MOCAP_RATE_HZ = 200  # the true state to the rig, and so ODOMETRY back to EKF2
 
 
 def ardupilot_dir() -> Path:
@@ -72,8 +86,10 @@ def px4_build(work: Path) -> Path:
         return real
     shadow = work / "px4_sitl_default"
     (shadow / "bin").mkdir(parents=True, exist_ok=True)
-    # a copy, not a link: PX4 puts the folder of its resolved binary first on the PATH
-    shutil.copy2(real / "bin/px4", shadow / "bin/px4")
+    # a copy, not a link: PX4 puts the folder of its resolved binary first on the PATH (made
+    # once: a running px4 cannot be overwritten)
+    if not (shadow / "bin/px4").exists():
+        shutil.copy2(real / "bin/px4", shadow / "bin/px4")
     for f in (real / "bin").iterdir():
         target = shadow / "bin" / f.name
         if f.name == "px4" or target.exists() or target.is_symlink():
@@ -334,7 +350,7 @@ def px4_start(work: Path, out: Path, procs: list):
                 # the mocap rig: SIH's true state out on a link of its own, vision back in
                 ["start", "-x", "-u", str(PX4_MOCAP_LINK_PORT), "-r", "400000", "-m", "custom",
                  "-o", str(MOCAP_PORT)],
-                ["stream", "-r", "50", "-s", "HIL_STATE_QUATERNION", "-u",
+                ["stream", "-r", str(MOCAP_RATE_HZ), "-s", "HIL_STATE_QUATERNION", "-u",
                  str(PX4_MOCAP_LINK_PORT)]):
         subprocess.run([px4 / "bin/px4-mavlink", *cmd], cwd=work, timeout=10, capture_output=True)
     procs.append(Proc([sys.executable, REPO / "tests/real_sitl/mocap.py", "--port",

@@ -4,9 +4,9 @@ PX4 SIH's EKF2 runs on simulated GPS by default, and its local position wanders 
 centimetres in a hover (0.65 m in 2 s once). A wall hold at centimetres needs a position estimate
 that does not wander: indoors, a real vehicle gets it from motion capture or VIO. This process is
 that rig: it reads SIH's true state (HIL_STATE_QUATERNION, on a MAVLink instance of its own) and
-sends it back as ODOMETRY (frame LOCAL_NED, estimator VISION; position with 1 mm of noise, the
-true velocity in the body frame) with the local frame's origin as SET_GPS_GLOBAL_ORIGIN, for EKF2
-with EKF2_EV_CTRL 7 (position and velocity), EKF2_HGT_REF 3 (vision) and EKF2_GPS_CTRL 0 (see
+sends it back as ODOMETRY (frame LOCAL_NED, estimator VISION; the position smoothed from its
+1.1 cm degE7 steps (TruthFilter) with 1 mm of noise, the true velocity in the body frame) with
+the local frame's origin as SET_GPS_GLOBAL_ORIGIN, for EKF2 with EKF2_EV_CTRL 7 (position and velocity), EKF2_HGT_REF 3 (vision) and EKF2_GPS_CTRL 0 (see
 fly.py's PX4_EXTERNAL_VISION).
 
 The local frame is north/east/down from the first true fix, on the equirectangular projection
@@ -43,6 +43,34 @@ def body_from_ned(q, v):
     return tuple(sum(r[i][j] * v[i] for i in range(3)) for j in range(3))
 
 
+class TruthFilter:
+    """HIL_STATE_QUATERNION's latitude/longitude come in degE7: 11 mm steps north, 9 mm east here.
+    Fed as they are, EKF2 tracks the staircase (its estimate then sways +-7 mm around the truth
+    and the position loop chases that). As `propsonar sitl --sensor-only` does
+    (sitl/src/true_state.rs), the true velocity is integrated between fixes and pulled to each
+    fix with a 1 s time constant, which averages the steps down to millimetres."""
+
+    TIME_CONSTANT_S = 1.0
+    MAX_GAP_S = 0.5
+
+    def __init__(self):
+        self.t = None
+        self.ne = None
+        self.v = (0.0, 0.0)
+
+    def update(self, now: float, measured_ne, velocity_ne):
+        if self.t is None or not 0.0 <= now - self.t <= self.MAX_GAP_S:
+            self.ne = tuple(measured_ne)
+        else:
+            dt = now - self.t
+            gain = 1.0 - math.exp(-dt / self.TIME_CONSTANT_S)
+            predicted = [self.ne[i] + 0.5 * (self.v[i] + velocity_ne[i]) * dt for i in range(2)]
+            self.ne = tuple(predicted[i] + gain * (measured_ne[i] - predicted[i])
+                            for i in range(2))
+        self.t, self.v = now, tuple(velocity_ne)
+        return self.ne
+
+
 def median(values):
     return sorted(values)[len(values) // 2] if values else float("nan")
 
@@ -63,6 +91,7 @@ def main():
     sums = [0.0, 0.0, 0]  # north and east error sums, count: the mean error (a frame offset)
     errors = []
     last_q, fresh = None, 0  # true states that differ from the one before (the truth's own rate)
+    smooth = TruthFilter() if not os.environ.get("MOCAP_RAW_FIXES") else None
     while True:
         msg = m.recv_match(type=["HIL_STATE_QUATERNION", "LOCAL_POSITION_NED"], blocking=True,
                            timeout=1.0)
@@ -100,6 +129,8 @@ def main():
         north = math.radians((msg.lat - origin[0]) * 1e-7) * EARTH_RADIUS_M
         east = math.radians((msg.lon - origin[1]) * 1e-7) * EARTH_RADIUS_M * math.cos(lat0)
         down = -(msg.alt - origin[2]) * 1e-3
+        if smooth is not None:
+            north, east = smooth.update(now, (north, east), (msg.vx * 0.01, msg.vy * 0.01))
         truth_ne = (north, east, now)
         fresh += tuple(msg.attitude_quaternion) != last_q
         last_q = tuple(msg.attitude_quaternion)
