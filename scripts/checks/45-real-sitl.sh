@@ -9,8 +9,10 @@
 # built (as 40-peers does: nothing compiles after 20-cargo-test). Writes only under
 # target/real-sitl/.
 # CI flies ArduCopter only (REAL_SITL_FLAVOURS defaults to "ardupilot" here): PX4 SIH is not green
-# yet (docs/results/real-sitl.md: on external vision its estimate stays within about 13 mm of
-# the truth, but in OFFBOARD it sways 0.1-0.3 m around a steady position target). REAL_SITL_FLAVOURS="ardupilot px4" flies both.
+# yet (docs/results/real-sitl.md: it holds the square without the plausibility test tripping, but
+# its hover jitters at about 2 cm/s on SIH's hard-coded IMU noise, the simulated sensor's reading
+# sits 5-6 mm under the truth at that speed, and the steady-state error is 6.9-9 mm against 5).
+# REAL_SITL_FLAVOURS="ardupilot px4" flies both.
 set -euo pipefail
 export REAL_SITL_FLAVOURS="${REAL_SITL_FLAVOURS:-ardupilot}"
 cd "$(dirname "$0")/../.."
