@@ -34,7 +34,7 @@ HOLD_S = 8.0
 TRUTH_HZ = 50
 # The mock's defaults (sitl/src/vehicle.rs VehicleParams::default), for the comparison.
 MOCK_DEFAULT = {"kp": 1.0, "tau": 0.25, "max_speed": 1.0, "max_accel": 2.0}
-KP_GRID = np.round(np.arange(0.3, 3.01, 0.05), 3)
+KP_GRID = np.round(np.arange(0.3, 6.01, 0.05), 3)  # PX4 on the tier's MPC gains fits above 5
 TAU_GRID = np.round(np.arange(0.05, 1.501, 0.025), 3)
 DELAY_GRID = np.round(np.arange(0.0, 0.801, 0.02), 3)
 
@@ -264,7 +264,8 @@ def main():
         lines.append(f"| {r['flavour']} | {r['kp']:.2f} | {r['tau']:.3f} | {r['delay']:.2f} | "
                      f"{r['rms_m'] * 1000:.1f} | {r['default_rms_m'] * 1000:.1f} | "
                      f"{r['truth_vs_estimate_rms_m'] * 1000:.1f} |")
-    lines += ["", "![step responses](mock-fit.png)", ""]
+    lines += ["", "Load average at the end: " + " ".join(f"{x:.2f}" for x in __import__("os").getloadavg()),
+              "", "![step responses](mock-fit.png)", ""]
     (args.out / "mock-fit.md").write_text("\n".join(lines))
     print("\n".join(lines))
     if args.record:
