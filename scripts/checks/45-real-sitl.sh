@@ -11,7 +11,7 @@
 # CI flies ArduCopter only (REAL_SITL_FLAVOURS defaults to "ardupilot" here): PX4 SIH is not green
 # yet (docs/results/real-sitl.md: it holds the square without the plausibility test tripping, but
 # its hover jitters at about 2 cm/s on SIH's hard-coded IMU noise, the simulated sensor's reading
-# sits 5-6 mm under the truth at that speed, and the steady-state error is 6.9-9 mm against 5).
+# sits 3-6 mm under the truth at that speed, and the steady-state error is 5.3-7 mm against 5).
 # REAL_SITL_FLAVOURS="ardupilot px4" flies both.
 set -euo pipefail
 export REAL_SITL_FLAVOURS="${REAL_SITL_FLAVOURS:-ardupilot}"

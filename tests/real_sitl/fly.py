@@ -45,18 +45,18 @@ PX4_EXTERNAL_VISION = {
     # SIH's IMU noise is hard-coded, per 250 Hz sample, from a fixed-wing aerobatics paper: accel
     # 0.5/1.7/1.4 m/s^2 (x/y/z), gyro 0.14/0.07/0.03 rad/s while the motors run
     # (simulator_sih/sih.cpp). With EKF2_ACC_NOISE's 0.35 EKF2 trusts that accelerometer, and its
-    # output predictor integrates it for EKF2_TAU_VEL (0.25 s): the east velocity estimate was off
-    # by 5-7 cm/s (std, ulog against SIH's ground truth), and the position loop chased it. The
-    # accelerometer's real noise, and an output that follows the fused state within 15-30 ms
-    # (tests/real_sitl/hover_probe.py: east error 2.9 cm/s, true speed median 2 cm/s)
+    # output predictor integrates it for EKF2_TAU_VEL (0.25 s): with PX4's defaults its velocity
+    # was off by 106 mm/s east, 40 north (std, ulog against SIH's ground truth). The
+    # accelerometer's real noise, and an output that follows the fused state within 15-30 ms:
+    # 30 mm/s east, 11 north (docs/results/px4-hover.md, tests/real_sitl/hover_probe.py)
     "EKF2_ACC_NOISE": "2.0",
     "EKF2_TAU_POS": "0.03",
     "EKF2_TAU_VEL": "0.015",
     "EKF2_DELAY_MAX": "40",
     # PX4's default position loop (MPC_XY_P 0.95, velocity P/I/D 1.8/0.4/0.2) lets SIH's hover
-    # sway +-40 mm (north, p5-p95) around a steady OFFBOARD target on this rig; stiffer: +-10 mm.
-    # No velocity D: on SIH's noisy velocity estimate it made the acceleration setpoint jitter
-    # (1.6 m/s^2 std with D 0.6) and the vehicle with it
+    # sway about +-40 mm (north, p5-p95) around a steady OFFBOARD target on this rig; stiffer:
+    # +-10 mm. No velocity D: on SIH's noisy velocity estimate it makes the acceleration setpoint,
+    # and the vehicle, jitter
     "MPC_XY_P": "2.5",
     "MPC_XY_VEL_P_ACC": "5.0",
     "MPC_XY_VEL_I_ACC": "3.0",

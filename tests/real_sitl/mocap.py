@@ -15,7 +15,8 @@ The local frame is north/east/down from the first true fix, on the equirectangul
 It also asks the same link for LOCAL_POSITION_NED and reports, every 10 s, how far EKF2's
 north/east estimate is from the truth it was given (largest, mean and median error over the last
 10 s, against a truth 20 ms old at most); MOCAP_DUMP=FILE writes every estimate and true fix with
-its arrival time, for a lag analysis.
+its arrival time, for a lag analysis; MOCAP_RAW_FIXES=1 sends the fixes unsmoothed (the 1.1 cm
+staircase EKF2 then tracks, for comparison).
 
 Usage: mocap.py --port LOCAL (PX4's instance sends to it); runs until killed (SIGINT is quiet).
 """

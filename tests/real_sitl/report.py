@@ -95,6 +95,30 @@ def plot(run: Path, flavour: str, out_dir: Path):
     return name
 
 
+def levels(run: Path):
+    """Per level (a stretch of constant target) in its steady state (the second half, as the
+    metrics take it): mean truth - target and mean truth - sensor reading (the reading the
+    controller held: DISTANCE_SENSOR's centimetres), in mm. Says how much of the steady-state
+    error is the sensor's own offset from the truth."""
+    if not (run / "mission.csv").exists():
+        return []
+    with open(run / "mission.csv") as f:
+        rows = [r for r in csv.DictReader(f) if r.get("mode") == "active" and r.get("truth_m")]
+    windows = []
+    for r in rows:
+        if not windows or windows[-1][0] != r["target_m"]:
+            windows.append((r["target_m"], []))
+        windows[-1][1].append(r)
+    out = []
+    for target, w in windows:
+        steady = w[len(w) // 2:]
+        err = [float(r["truth_m"]) - float(target) for r in steady]
+        off = [float(r["truth_m"]) - float(r["estimate_m"]) for r in steady if r.get("estimate_m")]
+        if err and off:
+            out.append((float(target) * 1e3, sum(err) / len(err) * 1e3, sum(off) / len(off) * 1e3))
+    return out
+
+
 def fmt(v):
     if isinstance(v, float):
         return f"{v:.4g}"
@@ -130,6 +154,10 @@ def main():
         if sq:
             lines += ["", "Square metrics (truth reference): " + ", ".join(
                 f"{k} {fmt(v)}" for k, v in sq.items())]
+        per_level = levels(run)
+        if per_level:
+            lines += ["", "Per level, steady state (mm): truth - target / truth - sensor reading: "
+                      + ", ".join(f"{t:.0f}: {e:+.1f} / {o:+.1f}" for t, e, o in per_level)]
         png = plot(run, s["flavour"], args.out.parent)
         if png:
             lines += ["", f"![{s['flavour']} flight]({png})"]
