@@ -96,6 +96,13 @@ pub struct Args {
     /// Overwrite existing --log / --metrics files.
     #[arg(long)]
     pub force: bool,
+    /// Control on the acoustic sensor's PROPSONAR_RANGE (float metres) while it comes, instead of
+    /// DISTANCE_SENSOR's centimetres. The sensor must reach the companion on a link of its own:
+    /// ArduPilot does not forward PROPSONAR_RANGE (docs/results/ardupilot-forwarding.md).
+    /// Experimental, off by default: on ArduCopter SITL the plausibility test tripped on honest
+    /// readings 1.7 s in (drift 6.0 mm against a 6.0 mm bound), see SessionConfig::full_range.
+    #[arg(long)]
+    pub full_range: bool,
 }
 
 /// Checks an output path before anything flies: its folder exists and it is not overwritten
@@ -235,6 +242,7 @@ fn session_config(args: &Args) -> SessionConfig {
         autopilot_id: id(args.autopilot, AUTOPILOT_COMPONENT_ID),
         acoustic_sensor_id: id(args.sensor, ACOUSTIC_SENSOR_COMPONENT_ID),
         rangefinder_id: id(args.rangefinder, RANGEFINDER_COMPONENT_ID),
+        full_range: args.full_range,
         ..SessionConfig::for_vehicle(args.sysid)
     }
 }
@@ -340,5 +348,21 @@ mod tests {
         assert!(check_output("--log", &existing, true).is_ok());
         assert!(check_output("--log", dir.path(), true).is_err(), "a folder");
         assert!(check_output("--log", &dir.path().join("new.csv"), false).is_ok());
+    }
+
+    #[test]
+    fn full_range_is_off_unless_asked_for() {
+        use clap::Parser;
+        #[derive(clap::Parser)]
+        struct Cli {
+            #[command(flatten)]
+            args: Args,
+        }
+        let parse = |extra: &[&str]| {
+            let base = ["mission", "m.toml", "--link", "udp-server:127.0.0.1:14550"];
+            Cli::parse_from(base.iter().chain(extra)).args
+        };
+        assert!(!session_config(&parse(&[])).full_range);
+        assert!(session_config(&parse(&["--full-range"])).full_range);
     }
 }
