@@ -6,7 +6,7 @@ on another; this script is the pilot on the ground-station port (takeoff, then t
 the autopilot's own DISTANCE_SENSOR and the simulator's true state). Writes a CSV of the truth,
 the mission's CSV log and metrics, and a JSON summary that the checks assert on.
 
-Usage: fly.py ardupilot|px4 --out DIR [--mission FILE] [--bin PROPSONAR]
+Usage: fly.py ardupilot|px4 --out DIR [--mission FILE] [--bin PROPSONAR] [--full-range]
 ARDUPILOT_DIR / PX4_DIR point at the SITL builds (default: ../shared/sitl beside the repo).
 """
 
@@ -358,7 +358,14 @@ def px4_start(work: Path, out: Path, procs: list):
     return pilot
 
 
-def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
+# The sensor's own link to the companion, for control on its full resolution (--full-range):
+# ArduPilot does not forward PROPSONAR_RANGE (docs/results/ardupilot-forwarding.md).
+# Experimental: on ArduCopter the plausibility test tripped on honest readings 1.7 s in, and the
+# hand-back's COMMAND_ACK did not arrive (both routers also forward between their two links).
+SENSOR_COMPANION_PORT = 14590
+
+
+def fly(flavour: str, out: Path, mission: Path, propsonar: Path, full_range: bool = False) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     work = out / "work"
     work.mkdir(exist_ok=True)
@@ -404,6 +411,11 @@ def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
         wall_north = n0 + d0
         log(f"on the ground at north {n0:.3f} m; the wall is at {wall_north:.3f} m ({d0} m ahead)")
         summary["wall_north_m"] = wall_north
+        if full_range:
+            sensor_links += ["--link", f"udp-client:127.0.0.1:{SENSOR_COMPANION_PORT}"]
+            mission_links += ["--link", f"udp-server:127.0.0.1:{SENSOR_COMPANION_PORT}",
+                              "--full-range"]
+        summary["full_range"] = full_range
         procs.append(Proc([propsonar, "sitl", "--sensor-only", "--autopilot", flavour,
                            "--wall-north", f"{wall_north:.4f}", "--rangefinder", "false",
                            *sensor_links], out / "sensor.log", work))
@@ -446,12 +458,16 @@ def main():
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--mission", type=Path, default=REPO / "examples/missions/sitl-square.toml")
     ap.add_argument("--bin", type=Path, default=REPO / "target/release/propsonar")
+    ap.add_argument("--full-range", action="store_true",
+                    help="experimental: the sensor also on a link of its own to the companion, "
+                         "which controls on its PROPSONAR_RANGE (mission --full-range)")
     args = ap.parse_args()
     why = available(args.flavour)
     if why:
         print(f"skip: {why}")
         return 0
-    summary = fly(args.flavour, args.out.resolve(), args.mission.resolve(), args.bin.resolve())
+    summary = fly(args.flavour, args.out.resolve(), args.mission.resolve(), args.bin.resolve(),
+                  args.full_range)
     print(json.dumps(summary, indent=2))
     return 0
 

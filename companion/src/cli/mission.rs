@@ -100,7 +100,8 @@ pub struct Args {
     /// DISTANCE_SENSOR's centimetres. The sensor must reach the companion on a link of its own:
     /// ArduPilot does not forward PROPSONAR_RANGE (docs/results/ardupilot-forwarding.md).
     /// Experimental, off by default: on ArduCopter SITL the plausibility test tripped on honest
-    /// readings 1.7 s in (drift 6.0 mm against a 6.0 mm bound), see SessionConfig::full_range.
+    /// readings 1.7 s in (drift 6.0 mm against a 6.0 mm bound; `tests/real_sitl/fly.py ardupilot
+    /// --full-range`), see SessionConfig::full_range.
     #[arg(long)]
     pub full_range: bool,
 }
