@@ -6,7 +6,7 @@ on another; this script is the pilot on the ground-station port (takeoff, then t
 the autopilot's own DISTANCE_SENSOR and the simulator's true state). Writes a CSV of the truth,
 the mission's CSV log and metrics, and a JSON summary that the checks assert on.
 
-Usage: fly.py ardupilot|px4 --out DIR [--mission FILE] [--bin PROPSONAR]
+Usage: fly.py ardupilot|px4 --out DIR [--mission FILE] [--bin PROPSONAR] [--full-range]
 ARDUPILOT_DIR / PX4_DIR point at the SITL builds (default: ../shared/sitl beside the repo).
 """
 
@@ -37,20 +37,34 @@ PX4_EXTERNAL_VISION = {
     "EKF2_EV_CTRL": "7",     # fuse external vision horizontal and vertical position, velocity
     "EKF2_HGT_REF": "3",     # height reference: vision
     "EKF2_GPS_CTRL": "0",    # no GPS fusion (the origin comes from SET_GPS_GLOBAL_ORIGIN)
-    "EKF2_EVP_NOISE": "0.01",  # the rig's position noise is 1 mm; 0.01 m is the smallest allowed
-    # EKF2's output follows its delayed-horizon state with these time constants (0.25 s by
-    # default): on SIH its estimate then lagged the truth by 0.25-0.3 s (median error 30 mm, the
-    # hover swaying +-0.2 m); at 0.1 s and a 40 ms horizon the lag is about 0.12 s (13 mm)
-    "EKF2_TAU_POS": "0.1",
-    "EKF2_TAU_VEL": "0.1",
+    # the rig's position is good to a few mm (mocap.py: 1 mm noise on the smoothed truth), its
+    # velocity is SIH's true one in cm/s steps; below the metadata minimums (0.01), which PX4
+    # does not enforce
+    "EKF2_EVP_NOISE": "0.005",
+    "EKF2_EVV_NOISE": "0.01",
+    # SIH's IMU noise is hard-coded, per 250 Hz sample, from a fixed-wing aerobatics paper: accel
+    # 0.5/1.7/1.4 m/s^2 (x/y/z), gyro 0.14/0.07/0.03 rad/s while the motors run
+    # (simulator_sih/sih.cpp). With EKF2_ACC_NOISE's 0.35 EKF2 trusts that accelerometer, and its
+    # output predictor integrates it for EKF2_TAU_VEL (0.25 s): with PX4's defaults its velocity
+    # was off by 106 mm/s east, 40 north (std, ulog against SIH's ground truth). The
+    # accelerometer's real noise, and an output that follows the fused state within 15-30 ms:
+    # 30 mm/s east, 11 north (docs/results/px4-hover.md, tests/real_sitl/hover_probe.py)
+    "EKF2_ACC_NOISE": "2.0",
+    "EKF2_TAU_POS": "0.03",
+    "EKF2_TAU_VEL": "0.015",
     "EKF2_DELAY_MAX": "40",
-    # SIH's hover on those still swayed 0.13-0.35 m over 25 s in AUTO.LOITER (0.8-1.4 m on GPS);
-    # a stiffer velocity loop (defaults 1.8 and 0.4) brings it to 0.11-0.14 m
-    "MPC_XY_VEL_P_ACC": "3.0",
-    "MPC_XY_VEL_I_ACC": "2.0",
+    # PX4's default position loop (MPC_XY_P 0.95, velocity P/I/D 1.8/0.4/0.2) lets SIH's hover
+    # sway about +-40 mm (north, p5-p95) around a steady OFFBOARD target on this rig; stiffer:
+    # +-10 mm. No velocity D: on SIH's noisy velocity estimate it makes the acceleration setpoint,
+    # and the vehicle, jitter
+    "MPC_XY_P": "2.5",
+    "MPC_XY_VEL_P_ACC": "5.0",
+    "MPC_XY_VEL_I_ACC": "3.0",
+    "MPC_XY_VEL_D_ACC": "0.0",
 }
 # PX4's MAVLink instance that streams the true state to the mocap rig, and the rig's port.
 PX4_MOCAP_LINK_PORT, MOCAP_PORT = 19460, 19420
+MOCAP_RATE_HZ = 200  # the true state to the rig, and so ODOMETRY back to EKF2
 
 
 def ardupilot_dir() -> Path:
@@ -72,8 +86,10 @@ def px4_build(work: Path) -> Path:
         return real
     shadow = work / "px4_sitl_default"
     (shadow / "bin").mkdir(parents=True, exist_ok=True)
-    # a copy, not a link: PX4 puts the folder of its resolved binary first on the PATH
-    shutil.copy2(real / "bin/px4", shadow / "bin/px4")
+    # a copy, not a link: PX4 puts the folder of its resolved binary first on the PATH (made
+    # once: a running px4 cannot be overwritten)
+    if not (shadow / "bin/px4").exists():
+        shutil.copy2(real / "bin/px4", shadow / "bin/px4")
     for f in (real / "bin").iterdir():
         target = shadow / "bin" / f.name
         if f.name == "px4" or target.exists() or target.is_symlink():
@@ -334,7 +350,7 @@ def px4_start(work: Path, out: Path, procs: list):
                 # the mocap rig: SIH's true state out on a link of its own, vision back in
                 ["start", "-x", "-u", str(PX4_MOCAP_LINK_PORT), "-r", "400000", "-m", "custom",
                  "-o", str(MOCAP_PORT)],
-                ["stream", "-r", "50", "-s", "HIL_STATE_QUATERNION", "-u",
+                ["stream", "-r", str(MOCAP_RATE_HZ), "-s", "HIL_STATE_QUATERNION", "-u",
                  str(PX4_MOCAP_LINK_PORT)]):
         subprocess.run([px4 / "bin/px4-mavlink", *cmd], cwd=work, timeout=10, capture_output=True)
     procs.append(Proc([sys.executable, REPO / "tests/real_sitl/mocap.py", "--port",
@@ -342,7 +358,14 @@ def px4_start(work: Path, out: Path, procs: list):
     return pilot
 
 
-def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
+# The sensor's own link to the companion, for control on its full resolution (--full-range):
+# ArduPilot does not forward PROPSONAR_RANGE (docs/results/ardupilot-forwarding.md).
+# Experimental: on ArduCopter the plausibility test tripped on honest readings 1.7 s in, and the
+# hand-back's COMMAND_ACK did not arrive (both routers also forward between their two links).
+SENSOR_COMPANION_PORT = 14590
+
+
+def fly(flavour: str, out: Path, mission: Path, propsonar: Path, full_range: bool = False) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     work = out / "work"
     work.mkdir(exist_ok=True)
@@ -388,6 +411,11 @@ def fly(flavour: str, out: Path, mission: Path, propsonar: Path) -> dict:
         wall_north = n0 + d0
         log(f"on the ground at north {n0:.3f} m; the wall is at {wall_north:.3f} m ({d0} m ahead)")
         summary["wall_north_m"] = wall_north
+        if full_range:
+            sensor_links += ["--link", f"udp-client:127.0.0.1:{SENSOR_COMPANION_PORT}"]
+            mission_links += ["--link", f"udp-server:127.0.0.1:{SENSOR_COMPANION_PORT}",
+                              "--full-range"]
+        summary["full_range"] = full_range
         procs.append(Proc([propsonar, "sitl", "--sensor-only", "--autopilot", flavour,
                            "--wall-north", f"{wall_north:.4f}", "--rangefinder", "false",
                            *sensor_links], out / "sensor.log", work))
@@ -430,12 +458,16 @@ def main():
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--mission", type=Path, default=REPO / "examples/missions/sitl-square.toml")
     ap.add_argument("--bin", type=Path, default=REPO / "target/release/propsonar")
+    ap.add_argument("--full-range", action="store_true",
+                    help="experimental: the sensor also on a link of its own to the companion, "
+                         "which controls on its PROPSONAR_RANGE (mission --full-range)")
     args = ap.parse_args()
     why = available(args.flavour)
     if why:
         print(f"skip: {why}")
         return 0
-    summary = fly(args.flavour, args.out.resolve(), args.mission.resolve(), args.bin.resolve())
+    summary = fly(args.flavour, args.out.resolve(), args.mission.resolve(), args.bin.resolve(),
+                  args.full_range)
     print(json.dumps(summary, indent=2))
     return 0
 
