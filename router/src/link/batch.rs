@@ -30,12 +30,17 @@ pub const DATAGRAM_LEN: usize = 8192;
 /// Receive buffers and what the last [`DatagramBatch::recv`] put in them.
 pub struct DatagramBatch {
     buffers: Box<[[u8; DATAGRAM_LEN]; BATCH]>,
+    received: Received,
+    count: usize,
+}
+
+/// What the kernel said about each datagram of the last receive.
+struct Received {
     lens: [usize; BATCH],
     from: [Option<SocketAddr>; BATCH],
     notes: [DatagramNotes; BATCH],
     /// The kernel's running count of datagrams dropped on the socket, as last reported.
     kernel_drops: u32,
-    count: usize,
 }
 
 /// Asks the kernel to report its count of datagrams dropped on `socket` (full receive buffer)
@@ -77,10 +82,12 @@ impl DatagramBatch {
     pub fn new() -> Self {
         DatagramBatch {
             buffers: Box::new([[0; DATAGRAM_LEN]; BATCH]),
-            lens: [0; BATCH],
-            from: [None; BATCH],
-            notes: [DatagramNotes::default(); BATCH],
-            kernel_drops: 0,
+            received: Received {
+                lens: [0; BATCH],
+                from: [None; BATCH],
+                notes: [DatagramNotes::default(); BATCH],
+                kernel_drops: 0,
+            },
             count: 0,
         }
     }
@@ -112,38 +119,19 @@ impl DatagramBatch {
         flags: nix::sys::socket::MsgFlags,
         at_most: usize,
     ) -> std::io::Result<usize> {
-        use nix::sys::socket::{recvmmsg, ControlMessageOwned, MsgFlags};
         use std::io::IoSliceMut;
-        use std::os::fd::AsRawFd;
 
-        let (buffers, lens, from) = (&mut self.buffers, &mut self.lens, &mut self.from);
-        let (notes, kernel_drops) = (&mut self.notes, &mut self.kernel_drops);
+        let (buffers, received) = (&mut self.buffers, &mut self.received);
         let count = HEADERS.with_borrow_mut(|headers| {
-            let mut slices = buffers.each_mut().map(|b| [IoSliceMut::new(&mut b[..])]);
-            let received =
-                recvmmsg(socket.as_raw_fd(), headers, slices.iter_mut().take(at_most), flags, None)
-                    .map_err(std::io::Error::from)?;
-            let (mut count, mut control_cut) = (0, false);
-            for (i, message) in received.enumerate() {
-                control_cut |= message.flags.contains(MsgFlags::MSG_CTRUNC);
-                lens[i] = message.bytes.min(DATAGRAM_LEN);
-                let mut dropped = *kernel_drops;
-                for cmsg in message.cmsgs().into_iter().flatten() {
-                    if let ControlMessageOwned::RxqOvfl(count) = cmsg {
-                        dropped = count;
-                    }
-                }
-                notes[i] = DatagramNotes {
-                    truncated: message.flags.contains(MsgFlags::MSG_TRUNC),
-                    kernel_drops: u64::from(dropped.wrapping_sub(*kernel_drops)),
-                };
-                *kernel_drops = dropped;
-                from[i] = message.address.and_then(|a| match a.as_sockaddr_in() {
-                    Some(v4) => Some(SocketAddr::from(*v4)),
-                    None => a.as_sockaddr_in6().map(|v6| SocketAddr::from(*v6)),
-                });
-                count = i + 1;
-            }
+            let (count, control_cut) = if at_most <= 1 {
+                // One slice, not a batch's worth built and dropped on every receive while
+                // datagrams come one at a time.
+                let mut one = [[IoSliceMut::new(&mut buffers[0][..])]];
+                received.receive(socket, headers, &mut one, flags)?
+            } else {
+                let mut slices = buffers.each_mut().map(|b| [IoSliceMut::new(&mut b[..])]);
+                received.receive(socket, headers, &mut slices[..at_most.min(BATCH)], flags)?
+            };
             if control_cut {
                 // The kernel writes each header's used control length back and nix never resets
                 // it: a header that once got no count has no room for one. Drops make every
@@ -161,9 +149,9 @@ impl DatagramBatch {
     #[cfg(not(target_os = "linux"))]
     pub fn recv(&mut self, socket: &std::net::UdpSocket) -> std::io::Result<usize> {
         let (n, from) = socket.recv_from(&mut self.buffers[0])?;
-        self.lens[0] = n;
-        self.notes[0] = DatagramNotes::default();
-        self.from[0] = Some(from);
+        self.received.lens[0] = n;
+        self.received.notes[0] = DatagramNotes::default();
+        self.received.from[0] = Some(from);
         self.count = 1;
         Ok(1)
     }
@@ -176,8 +164,52 @@ impl DatagramBatch {
     /// The datagrams of the last receive, with their senders and notes (a sender the kernel did
     /// not report is skipped).
     pub fn datagrams(&self) -> impl Iterator<Item = (&[u8], SocketAddr, DatagramNotes)> + '_ {
-        (0..self.count)
-            .filter_map(|i| Some((&self.buffers[i][..self.lens[i]], self.from[i]?, self.notes[i])))
+        (0..self.count).filter_map(|i| {
+            let got = &self.received;
+            Some((&self.buffers[i][..got.lens[i]], got.from[i]?, got.notes[i]))
+        })
+    }
+}
+
+#[cfg(target_os = "linux")]
+impl Received {
+    /// One recvmmsg into `slices` (at most their number of datagrams); records each datagram's
+    /// length, sender and notes; returns how many came, and whether a control message was cut
+    /// (then the headers must be made anew, see [`DatagramBatch::recv_with`]).
+    fn receive<'a>(
+        &mut self,
+        socket: &std::net::UdpSocket,
+        headers: &'a mut Headers,
+        slices: &'a mut [[std::io::IoSliceMut<'a>; 1]],
+        flags: nix::sys::socket::MsgFlags,
+    ) -> std::io::Result<(usize, bool)> {
+        use nix::sys::socket::{recvmmsg, ControlMessageOwned, MsgFlags};
+        use std::os::fd::AsRawFd;
+
+        let received = recvmmsg(socket.as_raw_fd(), headers, slices.iter_mut(), flags, None)
+            .map_err(std::io::Error::from)?;
+        let (mut count, mut control_cut) = (0, false);
+        for (i, message) in received.enumerate() {
+            control_cut |= message.flags.contains(MsgFlags::MSG_CTRUNC);
+            self.lens[i] = message.bytes.min(DATAGRAM_LEN);
+            let mut dropped = self.kernel_drops;
+            for cmsg in message.cmsgs().into_iter().flatten() {
+                if let ControlMessageOwned::RxqOvfl(count) = cmsg {
+                    dropped = count;
+                }
+            }
+            self.notes[i] = DatagramNotes {
+                truncated: message.flags.contains(MsgFlags::MSG_TRUNC),
+                kernel_drops: u64::from(dropped.wrapping_sub(self.kernel_drops)),
+            };
+            self.kernel_drops = dropped;
+            self.from[i] = message.address.and_then(|a| match a.as_sockaddr_in() {
+                Some(v4) => Some(SocketAddr::from(*v4)),
+                None => a.as_sockaddr_in6().map(|v6| SocketAddr::from(*v6)),
+            });
+            count = i + 1;
+        }
+        Ok((count, control_cut))
     }
 }
 
