@@ -44,6 +44,11 @@ fn an_array_sends_the_oriented_reading_the_sectors_and_the_angle() {
         .to_string();
     let socket = UdpSocket::bind("127.0.0.1:0").expect("bind");
     socket.set_read_timeout(Some(Duration::from_millis(200))).expect("timeout");
+    // listen sends its frames in a burst (it reads the file faster than real time): room for
+    // all of them even while this reader is descheduled (the kernel caps the size at
+    // net.core.rmem_max; /proc/net/udp below names any drop).
+    #[cfg(target_os = "linux")]
+    let _ = nix::sys::socket::setsockopt(&socket, nix::sys::socket::sockopt::RcvBuf, &(4 << 20));
     let port = socket.local_addr().expect("addr").port();
     let link = format!("udp-client:{}", socket.local_addr().expect("addr"));
     // Read the datagrams while listen runs (the socket's queue could overflow otherwise), until
