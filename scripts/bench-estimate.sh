@@ -9,10 +9,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 RUNS="${1:-7}"
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-target}"
-cargo build --release --quiet -p propsonar
-BIN="$CARGO_TARGET_DIR/release/propsonar"
-WORK="$(mktemp -d)"
-trap 'rm -rf "$WORK"' EXIT
+# The release binary in $BIN, a scratch $WORK removed on exit.
+source scripts/analysis/common.sh
 DURATION_S=60
 "$BIN" simulate --distance 0.8 --duration "$DURATION_S" --source recorded --noise snr20 \
     --out "$WORK/bench.wav" 2>/dev/null

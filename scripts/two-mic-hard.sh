@@ -9,10 +9,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 THREADS="${1:-2}"
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-target}"
-cargo build --release --quiet -p propsonar
-BIN="$CARGO_TARGET_DIR/release/propsonar"
-WORK="$(mktemp -d)"
-trap 'rm -rf "$WORK"' EXIT
+# The release binary in $BIN, a scratch $WORK removed on exit.
+source scripts/analysis/common.sh
 OUT=docs/results
 LONG=64
 echo "adaptive_csd_frames = $LONG" > "$WORK/adaptive.toml"

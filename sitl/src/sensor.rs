@@ -64,6 +64,37 @@ pub trait WallSensor: std::fmt::Debug + Send {
     }
 }
 
+/// A sensor wrapped around another that changes only its readings (faults, the web view's tap):
+/// the rest of [`WallSensor`] is the inner sensor's.
+pub trait SensorWrapper: std::fmt::Debug + Send {
+    /// The wrapped sensor.
+    fn inner(&self) -> &dyn WallSensor;
+    /// The reading for `frame`, made from the inner sensor's.
+    fn measure_wrapped(&mut self, frame: &SensorFrame<'_>) -> Option<SensorReading>;
+}
+
+impl<T: SensorWrapper> WallSensor for T {
+    fn period_s(&self) -> f64 {
+        self.inner().period_s()
+    }
+
+    fn measure(&mut self, frame: &SensorFrame<'_>) -> Option<SensorReading> {
+        self.measure_wrapped(frame)
+    }
+
+    fn message(&self, time_boot_ms: u32, reading: &SensorReading) -> MavMessage {
+        self.inner().message(time_boot_ms, reading)
+    }
+
+    fn full_range_message(&self, time_usec: u64, reading: &SensorReading) -> Option<MavMessage> {
+        self.inner().full_range_message(time_usec, reading)
+    }
+
+    fn delay_series(&self) -> Option<Vec<f32>> {
+        self.inner().delay_series()
+    }
+}
+
 /// The rangefinder as a `WallSensor`: DISTANCE_SENSOR type LASER, id 1, forward.
 #[derive(Debug, Clone)]
 pub struct RangefinderSensor {

@@ -4,9 +4,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use propsonar_dialect::propsonar::MavMessage;
-
-use super::sensor::{SensorFrame, SensorReading, WallSensor};
+use super::sensor::{SensorFrame, SensorReading, SensorWrapper, WallSensor};
 
 /// Outliers fall uniformly in this range (m): inside the controller's working range, so only
 /// the plausibility and rate checks can catch them.
@@ -44,12 +42,12 @@ impl FaultySensor {
     }
 }
 
-impl WallSensor for FaultySensor {
-    fn period_s(&self) -> f64 {
-        self.inner.period_s()
+impl SensorWrapper for FaultySensor {
+    fn inner(&self) -> &dyn WallSensor {
+        self.inner.as_ref()
     }
 
-    fn measure(&mut self, frame: &SensorFrame<'_>) -> Option<SensorReading> {
+    fn measure_wrapped(&mut self, frame: &SensorFrame<'_>) -> Option<SensorReading> {
         // the sensor runs (and keeps its delay series) even while its output is stalled
         let reading = self.inner.measure(frame)?;
         if self.plan.stalled(frame.t1.as_secs_f64()) {
@@ -64,18 +62,6 @@ impl WallSensor for FaultySensor {
             });
         }
         Some(reading)
-    }
-
-    fn message(&self, time_boot_ms: u32, reading: &SensorReading) -> MavMessage {
-        self.inner.message(time_boot_ms, reading)
-    }
-
-    fn full_range_message(&self, time_usec: u64, reading: &SensorReading) -> Option<MavMessage> {
-        self.inner.full_range_message(time_usec, reading)
-    }
-
-    fn delay_series(&self) -> Option<Vec<f32>> {
-        self.inner.delay_series()
     }
 }
 

@@ -112,6 +112,18 @@ def available(flavour: str) -> str | None:
     return None if exe.exists() else f"{exe} not found (set {flavour.upper() if flavour == 'px4' else 'ARDUPILOT'}_DIR)"
 
 
+def args_unless_absent(ap, flavour: str):
+    """The probes' start: `ap` (given its own options) with --record, parsed; None, after
+    saying why, when the SITL of `flavour` is not there (the probe then skips)."""
+    ap.add_argument("--record", action="store_true")
+    args = ap.parse_args()
+    why = available(flavour)
+    if why:
+        print(f"skip: {why}")
+        return None
+    return args
+
+
 class Proc:
     """A child process in its own process group, killed with the group."""
 

@@ -47,11 +47,8 @@ def frames(buf: bytes, ids: collections.Counter) -> bytes:
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bin", type=Path, default=REPO / "target/debug/propsonar")
-    ap.add_argument("--record", action="store_true")
-    args = ap.parse_args()
-    why = fly.available("ardupilot")
-    if why:
-        print(f"skip: {why}")
+    args = fly.args_unless_absent(ap, "ardupilot")
+    if args is None:
         return 0
     work = REPO / "target/forwarding-probe"
     work.mkdir(parents=True, exist_ok=True)

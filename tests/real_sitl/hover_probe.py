@@ -178,11 +178,8 @@ def main():
     ap.add_argument("--out", type=Path, default=REPO / "target/hover-probe")
     ap.add_argument("--seconds", type=float, default=25.0)
     ap.add_argument("--param", action="append", default=[])
-    ap.add_argument("--record", action="store_true")
-    args = ap.parse_args()
-    why = fly.available("px4")
-    if why:
-        print(f"skip: {why}")
+    args = fly.args_unless_absent(ap, "px4")
+    if args is None:
         return 0
     overrides = dict(kv.split("=", 1) for kv in args.param)
     runs = [("PX4 defaults (the rig's EV parameters only)", {**PX4_DEFAULTS, **overrides}),

@@ -6,10 +6,9 @@
 use std::net::SocketAddr;
 use std::time::Duration;
 
-use propsonar_dialect::propsonar::MavMessage;
 use propsonar_dsp::{EstimatorConfig, Geometry};
 use propsonar_router::RouterHandle;
-use propsonar_sitl::sensor::{SensorFrame, SensorReading, WallSensor};
+use propsonar_sitl::sensor::{SensorFrame, SensorReading, SensorWrapper, WallSensor};
 use propsonar_web::tap::MavlinkView;
 use propsonar_web::{Hub, Update};
 
@@ -108,12 +107,12 @@ impl TappedSensor {
     }
 }
 
-impl WallSensor for TappedSensor {
-    fn period_s(&self) -> f64 {
-        self.inner.period_s()
+impl SensorWrapper for TappedSensor {
+    fn inner(&self) -> &dyn WallSensor {
+        self.inner.as_ref()
     }
 
-    fn measure(&mut self, frame: &SensorFrame<'_>) -> Option<SensorReading> {
+    fn measure_wrapped(&mut self, frame: &SensorFrame<'_>) -> Option<SensorReading> {
         let reading = self.inner.measure(frame)?;
         let time_s = frame.t1.as_secs_f64();
         self.hub.publish(&Update::Estimate {
@@ -127,17 +126,5 @@ impl WallSensor for TappedSensor {
             self.hub.publish(&self.lags.row(time_s, &series));
         }
         Some(reading)
-    }
-
-    fn message(&self, time_boot_ms: u32, reading: &SensorReading) -> MavMessage {
-        self.inner.message(time_boot_ms, reading)
-    }
-
-    fn full_range_message(&self, time_usec: u64, reading: &SensorReading) -> Option<MavMessage> {
-        self.inner.full_range_message(time_usec, reading)
-    }
-
-    fn delay_series(&self) -> Option<Vec<f32>> {
-        self.inner.delay_series()
     }
 }

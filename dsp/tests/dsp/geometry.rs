@@ -77,15 +77,7 @@ fn validation_names_the_problem() {
 #[cfg(feature = "serde")]
 #[test]
 fn design_toml_layout_parses() {
-    let text = r#"
-sound_speed_m_s = 343.0
-mics = [[0.0075, 0.0, 0.0], [-0.0075, 0.0, 0.0]]   # ch0 = front (wall side), ch1 = rear
-[[propeller]]
-position = [-0.3575, -0.16, 0.0]
-[[propeller]]
-position = [-0.3575, 0.16, 0.0]
-"#;
-    let g: Geometry = toml::from_str(text).expect("DESIGN.md layout");
+    let g: Geometry = toml::from_str(super::common::DESIGN_GEOMETRY).expect("DESIGN.md layout");
     assert_eq!(g.propellers.len(), 2);
     assert_eq!(g.propellers[1], [-0.3575, 0.16, 0.0]);
     let back: Geometry = toml::from_str(&toml::to_string(&g).expect("serialise")).expect("parse");

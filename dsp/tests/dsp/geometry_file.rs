@@ -4,14 +4,7 @@
 use propsonar_dsp::geometry_file::{parse_geometry, to_toml, GeometryFileError};
 use propsonar_dsp::Geometry;
 
-const DESIGN_EXAMPLE: &str = r#"
-sound_speed_m_s = 343.0
-mics = [[0.0075, 0.0, 0.0], [-0.0075, 0.0, 0.0]]   # ch0 = front (wall side), ch1 = rear
-[[propeller]]
-position = [-0.3575, -0.16, 0.0]
-[[propeller]]
-position = [-0.3575, 0.16, 0.0]
-"#;
+use super::common::DESIGN_GEOMETRY as DESIGN_EXAMPLE;
 
 #[test]
 fn geometry_file_parses_design_example_and_round_trips() {
