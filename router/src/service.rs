@@ -292,13 +292,20 @@ impl RouterHandle {
         let input = self.attach(options, LinkSink::Frames(out_tx)).await?;
         let id = input.link();
         let (in_tx, mut in_rx) = mpsc::channel::<Vec<u8>>(INTERNAL_INPUT_QUEUE_LEN);
+        let forwarded = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        if let Ok(mut service) = input.service.0.lock() {
+            let producer = in_tx.downgrade();
+            service.handovers.push(Handover { producer, forwarded: forwarded.clone() });
+        }
         let handle = self.clone();
         tokio::spawn(async move {
             while let Some(frame) = in_rx.recv().await {
                 if input.send(frame, true).await.is_err() {
+                    forwarded.store(true, Ordering::Release);
                     return;
                 }
             }
+            forwarded.store(true, Ordering::Release);
             handle.detach(id).await;
         });
         Ok(InternalLink { id, tx: in_tx, rx: out_rx })
@@ -420,9 +427,29 @@ struct Service {
     epoch: Epoch,
     /// The router task has stopped: links must stop routing.
     closed: bool,
+    /// Internal links' hand-overs still under way (see [`Handover`]).
+    handovers: Vec<Handover>,
+}
+
+/// An internal link's forwarding task, as the shutdown's final drain sees it: once the producer
+/// has dropped every sender (`listen` after its last estimate), the frames it queued are still
+/// on their way through the task, so the drain waits for the task (within [`FINAL_DRAIN`]) rather
+/// than for a couple of idle rounds, which an overloaded machine can pass before the task has
+/// been scheduled at all (CI lost `listen`'s last estimates that way).
+#[derive(Debug)]
+struct Handover {
+    producer: mpsc::WeakSender<Vec<u8>>,
+    /// Set by the task once it has handed everything over (or the router went away).
+    forwarded: Arc<std::sync::atomic::AtomicBool>,
 }
 
 impl Service {
+    /// Whether an internal link whose producer is gone still has frames on their way in.
+    fn handovers_pending(&mut self) -> bool {
+        self.handovers.retain(|h| !h.forwarded.load(Ordering::Acquire));
+        self.handovers.iter().any(|h| h.producer.upgrade().is_none())
+    }
+
     fn control(&mut self, command: Control, shared: &SharedService) {
         match command {
             Control::Attach { options, sink, reply } => {
@@ -592,6 +619,7 @@ async fn run(
         tlog: options.tlog,
         epoch,
         closed: false,
+        handovers: Vec::new(),
     };
     let shared = SharedService(Arc::new(Mutex::new(service)));
     let wake = shared.lock().map(|s| s.wake.clone()).unwrap_or_default();
@@ -639,10 +667,21 @@ async fn run(
     // input queues, and between rounds what the internal links' tasks still move into them.
     let deadline = std::time::Instant::now() + FINAL_DRAIN;
     let mut quiet_rounds = 0;
-    while quiet_rounds < 2 && std::time::Instant::now() < deadline {
-        let worked = shared.lock().map(|mut s| s.drain_inputs(deadline)).unwrap_or(false);
+    while std::time::Instant::now() < deadline {
+        let (worked, waiting) = shared
+            .lock()
+            .map(|mut s| (s.drain_inputs(deadline), s.handovers_pending()))
+            .unwrap_or((false, false));
         quiet_rounds = if worked { 0 } else { quiet_rounds + 1 };
-        tokio::task::yield_now().await;
+        if quiet_rounds >= 2 && !waiting {
+            break;
+        }
+        if waiting && !worked {
+            // A hand-over's task has not run yet: give the other threads time, not just a turn.
+            tokio::time::sleep(Duration::from_millis(1)).await;
+        } else {
+            tokio::task::yield_now().await;
+        }
     }
     let stopped = shared.0.lock();
     if let Ok(mut service) = stopped {

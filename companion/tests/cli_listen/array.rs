@@ -62,7 +62,8 @@ fn an_array_sends_the_oriented_reading_the_sectors_and_the_angle() {
             loop {
                 match socket.recv(&mut buf) {
                     Ok(n) => bytes.extend_from_slice(&buf[..n]),
-                    Err(_) if done.load(Ordering::Relaxed) => return bytes,
+                    // (The drop count while the socket still exists.)
+                    Err(_) if done.load(Ordering::Relaxed) => return (bytes, udp_drops(port)),
                     Err(_) => {}
                 }
             }
@@ -70,7 +71,7 @@ fn an_array_sends_the_oriented_reading_the_sectors_and_the_angle() {
     };
     let out = run_with_stdin(&["listen", "-", "--geometry", &geometry, "--link", &link], &wav);
     done.store(true, Ordering::Relaxed);
-    let bytes = reader.join().expect("reader");
+    let (bytes, dropped) = reader.join().expect("reader");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     let text = String::from_utf8_lossy(&out.stdout);
@@ -109,8 +110,8 @@ fn an_array_sends_the_oriented_reading_the_sectors_and_the_angle() {
     assert_eq!(
         (ranges.len(), sectors.len()),
         (rows, rows),
-        "one of each per estimate (datagrams the test's socket dropped, from /proc/net/udp: {:?})",
-        udp_drops(port)
+        "one of each per estimate (datagrams the test's socket dropped, from /proc/net/udp: \
+         {dropped:?})"
     );
     // After the first second (the average settles), the angle is the scene's.
     let settled = |v: &[f64]| v[v.len() / 2..].to_vec();
